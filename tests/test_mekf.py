@@ -8,6 +8,7 @@ known simulated bias and disturbance, and from the peer ``vqf`` on real data.
 
 from __future__ import annotations
 
+import sys
 import warnings
 from pathlib import Path
 
@@ -160,6 +161,33 @@ def test_batch_equals_stepping_exactly_with_variable_dt():
     chunked = np.vstack([g.run(gyr[:700], acc[:700], mag[:700], t=t[:700]),
                          g.run(gyr[700:], acc[700:], mag[700:], t=t[700:])])
     assert np.array_equal(chunked, batch.quat_wxyz)
+
+
+def test_large_outputs_on_hugepage_memory_equal_small_chunks_and_outlive_their_siblings():
+    # 30 000 samples need 2.4 MB of outputs: past one hugepage, so the binding writes them
+    # into its own mapping; 10 000-sample chunks (0.8 MB) take numpy's ordinary arrays.
+    _, gyr, acc, mag = _sim_motion(n=1000)
+    gyr, acc, mag = (np.tile(x, (30, 1)) for x in (gyr, acc, mag))
+    big = sd.estimate_orientation(gyr, acc, mag, rate=100.0)
+    f = so.Mekf(rate=100.0)
+    chunks = [f.run(gyr[i:i + 10000], acc[i:i + 10000], mag[i:i + 10000], rate=100.0)
+              for i in range(0, 30000, 10000)]
+    assert np.array_equal(np.vstack(chunks), big.quat_wxyz)
+    many = sd.estimate_orientation_many(np.stack([gyr, gyr]), np.stack([acc, acc]),
+                                        np.stack([mag, mag]), rate=100.0, threads=2)
+    for m in many:
+        assert np.array_equal(m.quat_wxyz, big.quat_wxyz)
+        assert np.array_equal(m.gyro_bias, big.gyro_bias)
+        assert np.array_equal(m.rest, big.rest)
+    q, bias = big.quat_wxyz, big.gyro_bias
+    assert q.flags.c_contiguous and q.flags.writeable and q.shape == (30000, 4)
+    if sys.platform.startswith("linux"):
+        assert type(q.base).__name__ == "MappedBuffer"  # the path under test was taken
+    expect = q.copy()
+    del big, many, f
+    bias[:] = 0.0  # writing one output must not touch another sharing its memory
+    assert np.array_equal(q, expect)
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0)
 
 
 def test_q_and_minus_q_give_the_same_rotations():

@@ -124,3 +124,140 @@ pub fn new_vec<'py, T: numpy::Element>(
     };
     (arr, data)
 }
+
+/// Transparent-hugepage size on x86-64 and aarch64 (4 KiB base pages), bytes.
+const HUGE: usize = 2 << 20;
+
+/// Anonymous memory mapping that backs output arrays made by [`OutBlock`]; unmapped when the
+/// last array on it is freed (it is their numpy `base`).
+#[pyclass(frozen, module = "strapdown._core")]
+struct MappedBuffer {
+    addr: usize,
+    len: usize,
+}
+
+impl Drop for MappedBuffer {
+    fn drop(&mut self) {
+        #[cfg(unix)]
+        // SAFETY: exactly the range mapped by `map_huge`; no array refers to it any more
+        // (each holds a reference to this object).
+        unsafe {
+            libc::munmap(self.addr as *mut libc::c_void, self.len);
+        }
+    }
+}
+
+/// `len` bytes of fresh zeroed memory starting on a hugepage boundary, advised for
+/// transparent hugepages: writing a large output then takes one page fault per 2 MiB instead
+/// of one per 4 KiB (measured 0.7 → 0.12 ms per MB here), and two threads writing outputs at
+/// once contend far less in the kernel. numpy advises only arrays of 4 MiB and more, which
+/// a recording's outputs rarely are one by one. None when mapping fails.
+#[cfg(unix)]
+fn map_huge(len: usize) -> Option<MappedBuffer> {
+    let page = 4096;
+    let len = len.div_ceil(page) * page;
+    let span = len + HUGE;
+    // SAFETY: a private anonymous mapping of a fresh range; the parts outside the aligned
+    // `len` bytes are unmapped at once, and the rest belongs to the returned owner only.
+    unsafe {
+        let raw = libc::mmap(
+            std::ptr::null_mut(),
+            span,
+            libc::PROT_READ | libc::PROT_WRITE,
+            libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+            -1,
+            0,
+        );
+        if raw == libc::MAP_FAILED {
+            return None;
+        }
+        let raw = raw as usize;
+        let start = raw.next_multiple_of(HUGE);
+        if start > raw {
+            libc::munmap(raw as *mut libc::c_void, start - raw);
+        }
+        let end = raw + span;
+        if end > start + len {
+            libc::munmap((start + len) as *mut libc::c_void, end - start - len);
+        }
+        // Advice only: without it (other kernels, THP off) the memory is still valid.
+        #[cfg(target_os = "linux")]
+        libc::madvise(start as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
+        Some(MappedBuffer { addr: start, len })
+    }
+}
+
+#[cfg(not(unix))]
+fn map_huge(_len: usize) -> Option<MappedBuffer> {
+    None
+}
+
+/// Zero-filled output arrays carved one after another out of one hugepage-backed mapping
+/// (large outputs), or made one by one by numpy (small ones, or when mapping fails). Each
+/// array is C-contiguous, 64-byte aligned and writable from Rust through the slice returned
+/// with it.
+pub struct OutBlock<'py> {
+    py: Python<'py>,
+    /// The owner and the next free byte in it.
+    mapped: Option<(Bound<'py, MappedBuffer>, usize)>,
+}
+
+impl<'py> OutBlock<'py> {
+    /// Room for outputs of `bytes` in total (add 64 per array for alignment).
+    pub fn new(py: Python<'py>, bytes: usize) -> Self {
+        // Below one hugepage the mapping would only add system calls.
+        let mapped = (bytes >= HUGE)
+            .then(|| map_huge(bytes))
+            .flatten()
+            .and_then(|m| Bound::new(py, m).ok())
+            .map(|b| (b, 0));
+        OutBlock { py, mapped }
+    }
+
+    /// The next `len` elements of `T`, or None when they do not fit the mapping.
+    fn carve<T>(&mut self, len: usize) -> Option<(Bound<'py, PyAny>, *mut T)> {
+        let (owner, next) = self.mapped.as_mut()?;
+        let buf = owner.get();
+        let off = next.next_multiple_of(64);
+        let end = off.checked_add(len.checked_mul(std::mem::size_of::<T>())?)?;
+        if end > buf.len {
+            return None;
+        }
+        *next = end;
+        Some((owner.clone().into_any(), (buf.addr + off) as *mut T))
+    }
+
+    /// A zero-filled `(n, K)` float64 array and its rows, as [`new_rows`].
+    pub fn rows<const K: usize>(
+        &mut self,
+        n: usize,
+    ) -> (Bound<'py, PyArray2<f64>>, &'py mut [[f64; K]]) {
+        let Some((owner, ptr)) = self.carve::<[f64; K]>(n) else {
+            return new_rows::<K>(self.py, n);
+        };
+        // SAFETY: `ptr` starts n·K zeroed f64 values inside the mapping, 64-byte aligned, that no
+        // other array uses; the array keeps `owner` (the mapping) alive as its base, and the
+        // slice is handed out once, like the array, to the caller who returns it to Python.
+        unsafe {
+            let view = numpy::ndarray::ArrayView2::from_shape_ptr((n, K), ptr.cast::<f64>());
+            let arr = PyArray2::borrow_from_array(&view, owner);
+            (arr, std::slice::from_raw_parts_mut(ptr, n))
+        }
+    }
+
+    /// A zero-filled `(n,)` array of `T` and its data, as [`new_vec`].
+    pub fn vec<T: numpy::Element + Copy>(
+        &mut self,
+        n: usize,
+    ) -> (Bound<'py, PyArray1<T>>, &'py mut [T]) {
+        let Some((owner, ptr)) = self.carve::<T>(n) else {
+            return new_vec::<T>(self.py, n);
+        };
+        // SAFETY: as in `rows`; all-zero bytes are a valid value of the numeric `T` used here.
+        unsafe {
+            let view = numpy::ndarray::ArrayView1::from_shape_ptr(n, ptr.cast_const());
+            let arr = PyArray1::borrow_from_array(&view, owner);
+            (arr, std::slice::from_raw_parts_mut(ptr, n))
+        }
+    }
+}

@@ -3,7 +3,7 @@
 //! C-contiguous; outputs are numpy arrays written in place; the GIL is released while the
 //! filter runs.
 
-use crate::arrays::{new_rows, new_vec, opt_rows_view, rows_view, vec1};
+use crate::arrays::{opt_rows_view, rows_view, vec1, OutBlock};
 use crate::orientation::Params;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -131,10 +131,13 @@ struct Outs<'py> {
 
 impl<'py> Outs<'py> {
     fn new(py: Python<'py>, n: usize) -> Self {
-        let (qa, quat) = new_rows::<4>(py, n);
-        let (ba, bias) = new_rows::<3>(py, n);
-        let (sa, sigma) = new_rows::<3>(py, n);
-        let (fa, flags) = new_vec::<u8>(py, n);
+        // One block for all four: a recording's outputs together pass the hugepage size far
+        // more often than each alone (81 bytes per sample).
+        let mut block = OutBlock::new(py, n * (8 * 10 + 1) + 4 * 64);
+        let (qa, quat) = block.rows::<4>(n);
+        let (ba, bias) = block.rows::<3>(n);
+        let (sa, sigma) = block.rows::<3>(n);
+        let (fa, flags) = block.vec::<u8>(n);
         Outs {
             arrays: (qa, ba, sa, fa),
             quat,
