@@ -384,3 +384,27 @@ def test_hde_auto_stays_off_when_the_magnetometer_fit_removed_the_drift():
     assert any("already removed" in n for n in r.notes)
     with pytest.raises(ValueError, match="hde"):
         pdr.PdrSettings(hde="sometimes")
+
+
+def test_rolling_the_phone_in_the_hand_is_not_a_turn():
+    # Walking east with the phone pitched up 40° (read while walking); halfway the hand rolls
+    # it 25° about its y axis. The y axis's azimuth is unchanged by the roll, the horizontal
+    # part of y − z swings by atan(sin 25° / (cos 40° + cos 25° · sin 40°)) ≈ 17°.
+    rec0, _, walk_dir = synthetic_walk(legs=((30.0, 0.0),))
+    t = rec0.t
+    yaw = Rotation.from_euler("z", (walk_dir - math.pi / 2)[:, None])
+    acc_nav = yaw.apply(rec0.acc)
+    roll = np.radians(25.0) * np.clip((t - 15.0) / 1.0, 0.0, 1.0)
+    rot = yaw * Rotation.from_euler("x", math.radians(40.0)) * Rotation.from_rotvec(
+        np.column_stack([np.zeros_like(t), roll, np.zeros_like(t)]))
+    rec = sd.Recording(t=t, gyr=rec0.gyr, acc=rot.inv().apply(acc_nav), source="rolled")
+    q = rot.as_quat(scalar_first=True)
+    expect = math.degrees(math.atan2(math.sin(math.radians(25)), math.cos(math.radians(40))
+                                     + math.cos(math.radians(25)) * math.sin(math.radians(40))))
+    for pointing, bend in (("y", 0.0), ("y-z", expect)):
+        r = quiet(track_handheld, rec, start=Start(heading_deg=0.0), orientation=q,
+                  pointing=pointing, hde=False, use_heading_offset=False)
+        late = r.steps_t > 17.0
+        turn = math.degrees(np.median(r.steps_heading[late]) - np.median(
+            r.steps_heading[r.steps_t < 14.0]))
+        assert abs(abs(turn) - bend) < 1.5, (pointing, turn, bend)

@@ -17,10 +17,10 @@
    or Weinberg ``K·(a_max − a_min)^¼``; optionally calibrated by
    :func:`calibrate_step_length` on a walk of known length; steps taken while the barometric
    height changes are stairs steps with a short horizontal length (``stairs_step_m``);
-5. heading: where the phone points (the horizontal part of its y axis minus its z axis, which
-   is well defined whether the phone is flat or held upright), plus the offset between the
-   phone and the walking direction (principal axis of the horizontal acceleration while
-   walking), referenced to true north by the circular mean over the walk of magnetometer
+5. heading: where the phone points (the azimuth of its y axis, which a roll of the phone in the
+   hand does not change; the screen normal only when y is nearly vertical), plus the offset
+   between the phone and the walking direction (principal axis of the horizontal acceleration
+   while walking), referenced to true north by the circular mean over the walk of magnetometer
    heading minus gyro heading — each sample weighted by how close its field's strength and dip
    are to the World Magnetic Model's — plus the declination at the start
    (:mod:`strapdown.geomag`, or given);
@@ -69,7 +69,15 @@ class PdrSettings:
 
     ``hde``: heuristic drift elimination on (True, default), off (False), or ``"auto"``: on
     only where the gyro's drift is not already removed by the magnetometer fit (no magnetometer,
-    a known start heading, or a walk shorter than ``min_drift_fit_s``).
+    a known start heading, or a walk shorter than ``min_drift_fit_s``). ``min_on_grid``: HDE
+    is dropped when fewer than this fraction of the straight steps lie on the building's axes
+    (0.75: measured 0.87–1.0 on the rectilinear walks, 0.50–0.61 where the walk has diagonal
+    legs or the building is not rectilinear).
+
+    ``pointing``: where the phone points, ``"y"`` (default) the azimuth of its y axis (falling
+    back to the screen normal only when y is nearly vertical), ``"y-z"`` the horizontal part
+    of y − z (changes with the phone's roll). ``freq_window``: steps in the running median of
+    the step interval that gives each step's frequency.
 
     Step length defaults are literature values, not fitted to any test walk: a preferred
     indoor walking speed of 1.0 m/s while holding and reading a phone (dual-task walking is
@@ -109,11 +117,18 @@ class PdrSettings:
     snap_tol_deg: float = 15.0
     straight_tol_deg: float = 20.0
     hde_half_window: int = 3
-    min_on_grid: float = 0.6
+    min_on_grid: float = 0.75
     max_hde_drift_deg_s: float = 1.0
     floor_height: float | None = None
+    pointing: str = "y"
+    freq_window: int = 3
 
     def __post_init__(self) -> None:
+        if self.pointing not in ("y", "y-z"):
+            raise ValueError(f"PdrSettings.pointing must be 'y' or 'y-z', got {self.pointing!r}")
+        if not (isinstance(self.freq_window, int) and self.freq_window >= 1):
+            raise ValueError(f"PdrSettings.freq_window must be a positive number of steps, got "
+                             f"{self.freq_window!r}")
         if self.hde not in (True, False, "auto"):
             raise ValueError(f"PdrSettings.hde must be True, False or 'auto', got {self.hde!r}")
         if self.step_model not in ("weinberg", "walk-ratio", "preferred-speed"):
@@ -316,8 +331,10 @@ def step_lengths(t_steps: np.ndarray, stairs: np.ndarray | None = None,
     ok = (dt > 0) & (dt <= s.max_interval)
     typical = float(np.median(dt[ok])) if ok.any() else 0.6
     dt = np.where(ok, dt, typical)
-    if len(dt) >= 3:  # one missed or doubled peak must not make a giant or tiny step
-        dt = np.median(np.column_stack([np.roll(dt, 1), dt, np.roll(dt, -1)]), axis=1)
+    h = s.freq_window // 2
+    if len(dt) > 2 * h and h > 0:  # one missed or doubled peak must not make a giant or tiny step
+        pad = np.pad(dt, h, mode="edge")
+        dt = np.median(np.lib.stride_tricks.sliding_window_view(pad, 2 * h + 1), axis=1)
     f = 1.0 / dt
     if s.step_model == "walk-ratio":
         return s.walk_ratio_m_per_spm * 60.0 * f
@@ -550,10 +567,16 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
     steps = detect_steps(t, vert_masked, rot, s)
     steps = steps[steps > i0]
 
-    # Where the phone points: horizontal part of y − z (flat or upright, both well defined).
+    # Where the phone points (``pointing``).
     ey = quat_rotate(q, np.tile([0.0, 1.0, 0.0], (n, 1)))
     ez = quat_rotate(q, np.tile([0.0, 0.0, 1.0], (n, 1)))
-    fv = ey - ez
+    if s.pointing == "y":
+        # The y axis's azimuth does not change when the phone rolls about it or pitches, so
+        # a hand rolling the phone with the gait makes no false turn; only when y is nearly
+        # vertical (phone upright, |y_up| > 0.9) is the screen's normal −z blended in.
+        fv = ey - ez * np.clip((np.abs(ey[:, 2:3]) - 0.9) / 0.1, 0.0, 1.0)
+    else:
+        fv = ey - ez
     fwd = np.unwrap(np.arctan2(fv[:, 1], fv[:, 0]))
 
     # Absolute reference: declination + magnetometer over the walk (or a given heading).
