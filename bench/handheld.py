@@ -16,7 +16,18 @@ Methods (one configuration for every walk):
   3.75 m floor height;
 - ``baseline-phone``: the same with the phone's own orientation (Android rotation vector);
 - ``strapdown``: plain double integration (``strapdown.navigation.track(mode="strapdown")``,
-  when that module is present); also its error 10 s and 30 s after the start.
+  when that module is present); also its error 10 s and 30 s after the start;
+- ``ours-mekf``: ours with the multiplicative EKF (6-D) as the PDR's attitude filter instead
+  of Madgwick (the choice of default);
+- ``calib-LOO`` (Microsoft only, an extra column, not the headline): ours with a per-user
+  ``step_scale`` from ``calibrate_step_length`` on the *other* Microsoft traces (the
+  polyline length through their waypoints as the known walk length; mean of their scales),
+  scored on this one (leave-one-out).
+
+After the table, a per-trace decomposition of the Microsoft errors (ours and baseline): as
+is; with each leg's length taken from the waypoints (what remains is heading error); with
+each leg's direction taken from the waypoints (what remains is step-length error); with the
+one best scale for the trace (the most any per-user calibration could give).
 
 Run: ``python bench/handheld.py`` (prints a table; exit 1 if a method fails on a walk).
 """
@@ -31,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 import strapdown as sd
-from strapdown.pdr import checkpoint_errors, track_handheld
+from strapdown.pdr import calibrate_step_length, checkpoint_errors, track_handheld
 from strapdown.rotations import quat_rotate
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
@@ -107,18 +118,75 @@ def strapdown_track(rec):
     return xy
 
 
+def _rot_errors(est: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Errors at ref[1:] after the best rotation of ``est`` about ref[0] (Microsoft)."""
+    a, b = est[1:] - ref[0], ref[1:] - ref[0]
+    za, zb = a[:, 0] + 1j * a[:, 1], b[:, 0] + 1j * b[:, 1]
+    sm = np.sum(zb * np.conj(za))
+    return np.abs(za * (np.exp(1j * np.angle(sm)) if abs(sm) > 0 else 1.0) - zb)
+
+
+def decompose(rec, xy: np.ndarray) -> dict[str, np.ndarray]:
+    """Microsoft waypoint errors of ``xy`` (N, 2) split by cause: ``as is``; ``heading only``
+    (every leg between waypoints rescaled to the waypoints' length, so only its direction is
+    wrong); ``length only`` (every leg turned onto the waypoints' direction, so only its
+    length is wrong); ``best scale`` (the whole track scaled by the one factor in 0.5–2 that
+    minimises the 75th percentile: the most a per-user calibration could give)."""
+    cp = rec.truth.checkpoints
+    idx = np.clip(np.searchsorted(rec.t, cp.t), 0, len(rec) - 1)
+    ref = np.asarray(cp.pos, dtype=np.float64)[:, :2]
+    est = np.asarray(xy, dtype=np.float64)[idx]
+    dr, de = np.diff(ref, axis=0), np.diff(est, axis=0)
+    lr, le = np.linalg.norm(dr, axis=1), np.linalg.norm(de, axis=1)
+    le_safe = np.where(le > 0, le, 1.0)
+    head = np.vstack([ref[0], ref[0] + np.cumsum(de * (lr / le_safe)[:, None], axis=0)])
+    length = np.vstack([ref[0], ref[0] + np.cumsum(dr * (le / lr)[:, None], axis=0)])
+    scaled = min((_rot_errors(ref[0] + (est - ref[0]) * k, ref)
+                  for k in np.linspace(0.5, 2.0, 151)), key=lambda e: np.percentile(e, 75))
+    return {"as is": _rot_errors(est, ref), "heading only": _rot_errors(head, ref),
+            "length only": _rot_errors(length, ref), "best scale": scaled}
+
+
+def _known_length(rec) -> tuple[object, float]:
+    """The stretch from the first to the last waypoint and the polyline length through the
+    waypoints (m): a walk of known length for ``calibrate_step_length``."""
+    cp = rec.truth.checkpoints
+    i0, i1 = np.clip(np.searchsorted(rec.t, [cp.t[0], cp.t[-1]]), 0, len(rec))
+    ref = np.asarray(cp.pos, dtype=np.float64)[:, :2]
+    return rec.slice(int(i0), int(i1) + 1), float(np.sum(np.linalg.norm(np.diff(ref, axis=0),
+                                                                         axis=1)))
+
+
+def loo_scales(recs: list) -> list[float]:
+    """For each recording, the mean ``step_scale`` calibrated on all the others."""
+    scales = []
+    for r in recs:
+        part, dist = _known_length(r)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            scales.append(calibrate_step_length(part, dist).step_scale)
+    return [float(np.mean(scales[:k] + scales[k + 1:])) for k in range(len(recs))]
+
+
 def main() -> int:
     sets = [("ipin", sorted((DATA / "ipin2023_t3").glob("IPIN*.txt"))),
             ("ms", sorted((DATA / "ms_indoor").glob("F*/*.txt")))]
     if not any(f for _, f in sets):
         print(f"no data under {DATA}")
         return 2
-    methods = ["ours", "ours-no-HDE", "ours-phone-ori", "baseline", "baseline-phone", "strapdown"]
+    methods = ["ours", "ours-no-HDE", "ours-phone-ori", "ours-mekf", "baseline",
+               "baseline-phone", "strapdown", "calib-LOO"]
     pooled = {(k, m): [] for k, _ in sets for m in methods}
     drift = {10: [], 30: []}
     failed = 0
     floors_ok = []
     times = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ms_recs = [sd.load(f) for f in dict(sets)["ms"]]
+    loo = dict(zip(dict(sets)["ms"], loo_scales(ms_recs) if len(ms_recs) > 1 else [],
+                   strict=False))
+    decomp = []
     print(f"{'walk':44s} {'dur s':>6s} " + " ".join(f"{m:>14s}" for m in methods)
           + "   (75th percentile, m)")
     for kind, files in sets:
@@ -136,6 +204,9 @@ def main() -> int:
                             r = track_handheld(rec)
                         times.append((rec.duration, time.perf_counter() - t0))
                         e = errors(rec, r.pos, r.floor, kind)
+                        if kind == "ms":
+                            decomp.append((f.name, decompose(rec, r.pos[:, :2]),
+                                           decompose(rec, baseline(rec))))
                         cp = rec.truth.checkpoints
                         if cp.floor is not None and len(set(cp.floor.tolist())) > 1:
                             idx = np.clip(np.searchsorted(rec.t, cp.t), 0, len(rec) - 1)
@@ -151,6 +222,19 @@ def main() -> int:
                             warnings.simplefilter("ignore")
                             r = track_handheld(rec,
                                                orientation=rec.truth.extra["phone_quat_wxyz"])
+                        e = errors(rec, r.pos, r.floor, kind)
+                    elif m == "ours-mekf":
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            r = track_handheld(rec, orientation_method="mekf")
+                        e = errors(rec, r.pos, r.floor, kind)
+                    elif m == "calib-LOO":
+                        if f not in loo:
+                            row[m] = "-"
+                            continue
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            r = track_handheld(rec, step_scale=loo[f])
                         e = errors(rec, r.pos, r.floor, kind)
                     elif m == "baseline":
                         e = errors(rec, baseline(rec), baseline_floors(rec), kind)
@@ -193,6 +277,22 @@ def main() -> int:
         print(f"plain double integration: displacement from the start after 10 s "
               f"{np.median(drift[10]):.1f} m, after 30 s {np.median(drift[30]):.1f} m (median "
               "over walks; no truth between checkpoints, so not an error)")
+    if decomp:
+        parts = list(decomp[0][1])
+        print()
+        print("Microsoft errors by cause (75th percentile, m; ours / baseline): legs rescaled "
+              "to the waypoints' length leave the heading error, legs turned onto their "
+              "direction leave the length error")
+        print(f"{'trace':30s} " + " ".join(f"{p:>14s}" for p in parts))
+        for name, o, b in decomp:
+            print(f"{name[:30]:30s} " + " ".join(
+                f"{np.percentile(o[p], 75):6.2f}/{np.percentile(b[p], 75):<7.2f}" for p in parts))
+        print(f"{'pooled':30s} " + " ".join(
+            f"{np.percentile(np.concatenate([o[p] for _, o, _ in decomp]), 75):6.2f}/"
+            f"{np.percentile(np.concatenate([b[p] for _, _, b in decomp]), 75):<7.2f}"
+            for p in parts))
+        print("calib-LOO step scales: " + ", ".join(f"{k.name[:8]} {v:.2f}"
+                                                     for k, v in loo.items()))
     d = sum(a for a, _ in times)
     s = sum(b for _, b in times)
     print(f"ours: {s * 1000:.0f} ms for {d:.0f} s of walks = {s / d * 300 * 1000:.0f} ms per "
