@@ -235,10 +235,22 @@ class MekfSettings(_Settings):
             MEMS gyro; larger biases are still learnt (at rest at once, in motion slowly). 0.2.
         bias_clip_dps: largest believed bias per axis, °/s (also the largest mean rate that can
             count as rest). 2.0.
+        gyro_scale_init: initial 1σ of the per-axis gyro scale-factor error (relative), a
+            state of the filter: the sensitivity left by a calibrated MEMS gyro's calibration
+            (0.5 %), which at 300 °/s drifts the attitude by 1.5 °/s. 0.005 (0: scale not
+            estimated).
+        gyro_scale_rw_rts: random walk of the scale-factor error (temperature drift), 1/√s.
+            1e-5.
+        gyro_scale_clip: largest believed scale-factor error per axis (relative). 0.05.
+        gyro_scale_acc_max_ms2: acceleration level (as for ``acc_motion_ms2``), m/s², above
+            which the scale factor is held as a consider state: the inclination error left by
+            sustained accelerations (centripetal ones grow with the rotation rate) would
+            otherwise be read as a scale error. 2.0.
         bias_freeze_gyr_dps: RMS rotation rate over ``tau_acc_s``, °/s, above which the bias is
-            held as a consider state (Schmidt update: not corrected, covariance kept): there a
-            gyro scale-factor error of ~1 % alone (0.5 °/s) exceeds the bias prior, so
-            inclination errors would be absorbed into the bias. 50.
+            held as a consider state (Schmidt update: not corrected, covariance kept): there
+            unmodelled rate-proportional errors (misalignment, scale nonlinearity) of ~1 %
+            (0.5 °/s) exceed the bias prior, so inclination errors would be absorbed into the
+            bias; the scale factor, which such rotation observes, is still corrected. 50.
         tau_acc_s: time constant (DC delay) of the second-order Butterworth low-pass of the
             accelerometer in the navigation frame, s. 3.0.
         acc_noise_deg: 1σ inclination error of one low-passed window of ``tau_acc_s`` at rest, °.
@@ -273,6 +285,10 @@ class MekfSettings(_Settings):
     bias_rw_dps_rts: float = 0.005
     bias_init_dps: float = 0.2
     bias_clip_dps: float = 2.0
+    gyro_scale_init: float = 0.005
+    gyro_scale_rw_rts: float = 1e-5
+    gyro_scale_clip: float = 0.05
+    gyro_scale_acc_max_ms2: float = 2.0
     bias_freeze_gyr_dps: float = 50.0
     tau_acc_s: float = 3.0
     acc_noise_deg: float = 0.15
@@ -296,11 +312,13 @@ class MekfSettings(_Settings):
     init: Init = "acc_mag"
 
     _positive: ClassVar = ("gyro_noise_dps_rthz", "bias_init_dps", "bias_clip_dps",
+                           "gyro_scale_acc_max_ms2",
                            "bias_freeze_gyr_dps", "tau_acc_s",
                            "acc_noise_deg", "acc_motion_ms2", "tau_mag_s", "mag_noise_deg",
                            "rest_tau_s", "rest_gyr_dps", "rest_acc_ms2", "rest_bias_noise_dps",
                            "mag_ref_tau_s", "mag_norm_rel", "mag_dip_deg", "mag_reject_factor")
-    _non_negative: ClassVar = ("gyro_scale_noise", "bias_rw_dps_rts", "rest_min_s", "mag_new_s",
+    _non_negative: ClassVar = ("gyro_scale_noise", "bias_rw_dps_rts", "gyro_scale_init",
+                               "gyro_scale_rw_rts", "gyro_scale_clip", "rest_min_s", "mag_new_s",
                                "mag_new_first_s", "mag_new_min_gyr_dps", "mag_max_reject_s",
                                "update_interval_s")
 
@@ -309,7 +327,9 @@ class MekfSettings(_Settings):
         return {
             "gyro_noise": r(self.gyro_noise_dps_rthz), "gyro_scale_noise": self.gyro_scale_noise,
             "bias_rw": r(self.bias_rw_dps_rts), "bias_init": r(self.bias_init_dps),
-            "bias_clip": r(self.bias_clip_dps),
+            "bias_clip": r(self.bias_clip_dps), "scale_init": float(self.gyro_scale_init),
+            "scale_rw": float(self.gyro_scale_rw_rts), "scale_clip": float(self.gyro_scale_clip),
+            "scale_acc_max": float(self.gyro_scale_acc_max_ms2),
             "bias_freeze_gyr": r(self.bias_freeze_gyr_dps), "tau_acc": float(self.tau_acc_s),
             "acc_noise": r(self.acc_noise_deg), "acc_motion": float(self.acc_motion_ms2),
             "tau_mag": float(self.tau_mag_s), "mag_noise": r(self.mag_noise_deg),
@@ -798,6 +818,12 @@ class Mekf(_Stepper):
     def gyro_bias(self) -> np.ndarray:
         """Current gyroscope-bias estimate, rad/s (sensor frame)."""
         return np.array(self._f.gyro_bias)
+
+    @property
+    def gyro_scale(self) -> np.ndarray:
+        """Current gyroscope scale-factor error estimate per sensor axis, relative (the rate
+        used is ``(1 + gyro_scale) · (gyr − gyro_bias)``)."""
+        return np.array(self._f.gyro_scale)
 
     @property
     def sigma(self) -> np.ndarray | None:

@@ -15,12 +15,16 @@ use strapdown_core::orientation::{
 };
 use strapdown_core::quat::{Quat, Vec3};
 
-const KEYS: [&str; 26] = [
+const KEYS: [&str; 30] = [
     "gyro_noise",
     "gyro_scale_noise",
     "bias_rw",
     "bias_init",
     "bias_clip",
+    "scale_init",
+    "scale_rw",
+    "scale_clip",
+    "scale_acc_max",
     "bias_freeze_gyr",
     "tau_acc",
     "acc_noise",
@@ -57,6 +61,10 @@ pub fn params(dict: &Bound<'_, PyDict>) -> PyResult<MekfParams> {
         bias_rw: p.num("bias_rw", false)?,
         bias_init: p.num("bias_init", true)?,
         bias_clip: p.num("bias_clip", true)?,
+        scale_init: p.num("scale_init", false)?,
+        scale_rw: p.num("scale_rw", false)?,
+        scale_clip: p.num("scale_clip", false)?,
+        scale_acc_max: p.num("scale_acc_max", true)?,
         bias_freeze_gyr: p.num("bias_freeze_gyr", true)?,
         tau_acc: p.num("tau_acc", true)?,
         acc_noise: p.num("acc_noise", true)?,

@@ -257,6 +257,15 @@ impl PyFilter {
         }
     }
 
+    /// mekf only: gyro scale-factor error estimate per sensor axis (relative), None otherwise.
+    #[getter]
+    fn gyro_scale(&self) -> Option<Vec3> {
+        match &self.inner {
+            Filter::Mekf(f) => Some(f.gyro_scale()),
+            _ => None,
+        }
+    }
+
     /// mekf only: flags of the last sample (1 rest, 2 magnetic disturbance, 4 skipped input).
     #[getter]
     fn flags(&self) -> Option<u8> {

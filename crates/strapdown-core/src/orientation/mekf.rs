@@ -40,6 +40,17 @@ pub struct MekfParams {
     pub bias_init: f64,
     /// Largest bias magnitude believed, rad/s (the estimate is clipped per axis).
     pub bias_clip: f64,
+    /// Initial 1σ of the per-axis gyro scale-factor error, relative (the sensitivity
+    /// tolerance left by the sensor's calibration).
+    pub scale_init: f64,
+    /// Random walk of the scale-factor error (temperature drift), 1/√s.
+    pub scale_rw: f64,
+    /// Largest scale-factor error believed per axis, relative (the estimate is clipped).
+    pub scale_clip: f64,
+    /// Acceleration level (as for `acc_motion`), m/s², above which the scale factor is a
+    /// consider state: the inclination error left by sustained accelerations (centripetal,
+    /// growing with the rotation rate) would otherwise be read as a scale error.
+    pub scale_acc_max: f64,
     /// Rotation rate (RMS over `tau_acc`), rad/s, above which the bias is a consider state
     /// (Schmidt update: kept with its covariance, not corrected): at such rates a gyro
     /// scale-factor error of about 1 % alone (0.5 °/s at 50 °/s) exceeds the bias prior, and
@@ -94,6 +105,10 @@ impl Default for MekfParams {
             bias_rw: 0.005 * d,
             bias_init: 0.2 * d,
             bias_clip: 2.0 * d,
+            scale_init: 0.005,
+            scale_rw: 1e-5,
+            scale_clip: 0.05,
+            scale_acc_max: 2.0,
             bias_freeze_gyr: 50.0 * d,
             tau_acc: 3.0,
             acc_noise: 0.15 * d,
@@ -152,7 +167,12 @@ pub struct Mekf {
     pub params: MekfParams,
     q: Option<Quat>,
     bias: Vec3,
-    p: [[f64; 6]; 6],
+    /// Gyro scale-factor error per axis: the rate is `(1 + scale) ⊙ (gyr − bias)`.
+    scale: Vec3,
+    /// Error-state covariance over `[δθ, δs, δb]` (indices [`TH`], [`SC`], [`BI`]).
+    p: [[f64; N]; N],
+    /// `Σ (gyr − bias) dt` over the samples since the last covariance update, rad.
+    pending_udt: Vec3,
     /// Rate of change of `acc_lp` (the Butterworth filter's second state), m/s³.
     acc_lp1: Vec3,
     acc_lp: Vec3,
@@ -179,9 +199,19 @@ pub struct Mekf {
     mag_rejected: bool,
 }
 
-fn diag(v: [f64; 6]) -> [[f64; 6]; 6] {
-    let mut p = [[0.0; 6]; 6];
-    for i in 0..6 {
+/// Error-state layout: attitude, gyro scale factor, gyro bias (the parameters last, the bias
+/// after the scale so that "hold the bias" and "hold both" are prefixes `0..BI`, `0..SC`).
+const TH: usize = 0;
+const SC: usize = 3;
+const BI: usize = 6;
+const N: usize = 9;
+/// Bits of the `hold` argument of [`Mekf::scalar_update`].
+const HOLD_SCALE: u8 = 1;
+const HOLD_BIAS: u8 = 2;
+
+fn diag(v: [f64; N]) -> [[f64; N]; N] {
+    let mut p = [[0.0; N]; N];
+    for i in 0..N {
         p[i][i] = v[i];
     }
     p
@@ -268,7 +298,9 @@ impl Mekf {
             params,
             q: None,
             bias: [0.0; 3],
-            p: [[0.0; 6]; 6],
+            scale: [0.0; 3],
+            p: [[0.0; N]; N],
+            pending_udt: [0.0; 3],
             acc_lp1: [0.0; 3],
             acc_lp: [0.0; 3],
             acc_level2: 0.0,
@@ -325,10 +357,15 @@ impl Mekf {
     pub fn bias_cov(&self) -> Mat3 {
         let p = &self.p;
         [
-            [p[3][3], p[3][4], p[3][5]],
-            [p[4][3], p[4][4], p[4][5]],
-            [p[5][3], p[5][4], p[5][5]],
+            [p[BI][BI], p[BI][BI + 1], p[BI][BI + 2]],
+            [p[BI + 1][BI], p[BI + 1][BI + 1], p[BI + 1][BI + 2]],
+            [p[BI + 2][BI], p[BI + 2][BI + 1], p[BI + 2][BI + 2]],
         ]
+    }
+
+    /// Gyro scale-factor error estimate per sensor axis, relative.
+    pub fn gyro_scale(&self) -> Vec3 {
+        self.scale
     }
 
     /// Flags of the last sample (see [`flags`]).
@@ -337,12 +374,13 @@ impl Mekf {
     }
 
     /// The state for running the same recording backwards in time (negated gyro): same
-    /// orientation and field knowledge, negated bias (and its cross-covariance).
+    /// orientation and field knowledge, negated bias (and its cross-covariance); the scale
+    /// factor multiplies the negated rate alike and is kept.
     pub fn reversed(&self) -> Mekf {
         let mut r = self.clone();
         r.bias = [-self.bias[0], -self.bias[1], -self.bias[2]];
-        for i in 0..3 {
-            for j in 3..6 {
+        for i in 0..BI {
+            for j in BI..N {
                 r.p[i][j] = -self.p[i][j];
                 r.p[j][i] = -self.p[j][i];
             }
@@ -365,7 +403,7 @@ impl Mekf {
     pub fn forget_attitude(&mut self) {
         let v = std::f64::consts::FRAC_PI_2 * std::f64::consts::FRAC_PI_2;
         for i in 0..3 {
-            for j in 0..6 {
+            for j in 0..N {
                 self.p[i][j] = 0.0;
                 self.p[j][i] = 0.0;
             }
@@ -391,10 +429,14 @@ impl Mekf {
             std::f64::consts::PI
         };
         let b0 = self.params.bias_init * self.params.bias_init;
+        let s0 = self.params.scale_init * self.params.scale_init;
         self.p = diag([
             s_tilt * s_tilt,
             s_tilt * s_tilt,
             s_head * s_head,
+            s0,
+            s0,
+            s0,
             b0,
             b0,
             b0,
@@ -421,62 +463,60 @@ impl Mekf {
         }
     }
 
-    /// Covariance prediction `P ← F P Fᵀ + Q`, `F = [[I, −R dt], [0, I]]`, exploiting the block
-    /// structure (no 6×6 products).
+    /// Covariance prediction `P ← Φ P Φᵀ + Q` over `t`, `Φ = [[I, G], [0, I]]` with the attitude
+    /// row `G = [R diag(ū) t, −R t]` on the parameters (scale, bias), `ū` the mean bias-corrected
+    /// rate: exploits the block structure (no 9×9 products).
     #[inline]
-    fn predict_cov(&mut self, r: &Mat3, dt: f64, w2: f64) {
+    fn predict_cov(&mut self, r: &Mat3, t: f64, u_mean: &Vec3, w2: f64) {
         let p = &mut self.p;
-        let mut m = [[0.0; 3]; 3];
+        const M: usize = N - SC;
+        let mut g = [[0.0; M]; 3];
         for i in 0..3 {
             for j in 0..3 {
-                m[i][j] = r[i][j] * dt;
+                g[i][j] = r[i][j] * u_mean[j] * t;
+                g[i][3 + j] = -r[i][j] * t;
             }
         }
-        // MC = M C, B' = B − MC, X = B' Mᵀ, Y = B Mᵀ; A' = A − Yᵀ − X.
-        let mut mc = [[0.0; 3]; 3];
+        // With A = P_θθ, B = P_θp, C = P_pp: B' = B + G C, A' = A + G Bᵀ + B' Gᵀ.
+        let mut bn = [[0.0; M]; 3];
+        let mut bo = [[0.0; M]; 3];
         for i in 0..3 {
-            for j in 0..3 {
-                mc[i][j] = m[i][0] * p[3][3 + j] + m[i][1] * p[4][3 + j] + m[i][2] * p[5][3 + j];
-            }
-        }
-        let mut bo = [[0.0; 3]; 3];
-        let mut bn = [[0.0; 3]; 3];
-        for i in 0..3 {
-            for j in 0..3 {
-                bo[i][j] = p[i][3 + j];
-                bn[i][j] = bo[i][j] - mc[i][j];
-            }
-        }
-        let mut y = [[0.0; 3]; 3];
-        let mut x = [[0.0; 3]; 3];
-        for i in 0..3 {
-            for j in 0..3 {
-                y[i][j] = bo[i][0] * m[j][0] + bo[i][1] * m[j][1] + bo[i][2] * m[j][2];
-                x[i][j] = bn[i][0] * m[j][0] + bn[i][1] * m[j][1] + bn[i][2] * m[j][2];
+            for j in 0..M {
+                let mut v = 0.0;
+                for k in 0..M {
+                    v += g[i][k] * p[SC + k][SC + j];
+                }
+                bo[i][j] = p[TH + i][SC + j];
+                bn[i][j] = bo[i][j] + v;
             }
         }
         let pr = &self.params;
         let qth =
-            (pr.gyro_noise * pr.gyro_noise + pr.gyro_scale_noise * pr.gyro_scale_noise * w2) * dt;
-        let qb = pr.bias_rw * pr.bias_rw * dt;
+            (pr.gyro_noise * pr.gyro_noise + pr.gyro_scale_noise * pr.gyro_scale_noise * w2) * t;
+        let qs = pr.scale_rw * pr.scale_rw * t;
+        let qb = pr.bias_rw * pr.bias_rw * t;
         for i in 0..3 {
             for j in i..3 {
-                let v = p[i][j] - y[j][i] - x[i][j];
+                let mut v = p[i][j];
+                for k in 0..M {
+                    v += g[i][k] * bo[j][k] + bn[i][k] * g[j][k];
+                }
                 p[i][j] = v;
                 p[j][i] = v;
             }
             p[i][i] += qth;
-            p[i + 3][i + 3] += qb;
-            for j in 0..3 {
-                p[i][3 + j] = bn[i][j];
-                p[3 + j][i] = bn[i][j];
+            p[SC + i][SC + i] += qs;
+            p[BI + i][BI + i] += qb;
+            for j in 0..M {
+                p[i][SC + j] = bn[i][j];
+                p[SC + j][i] = bn[i][j];
             }
         }
         // Heading is unobservable in 6-D: keep its variance finite and meaningful (≤ π²).
         let cap = std::f64::consts::PI * std::f64::consts::PI;
         if p[2][2] > cap {
             let s = (cap / p[2][2]).sqrt();
-            for j in 0..6 {
+            for j in 0..N {
                 if j != 2 {
                     p[2][j] *= s;
                     p[j][2] *= s;
@@ -488,25 +528,35 @@ impl Mekf {
 
     /// Scalar update of component `i` of the error state with residual `r` (already net of the
     /// accumulated correction `dx`) and variance `rv`.
-    /// With `consider_bias` the bias gain is zero (Schmidt-Kalman): the bias block keeps its
-    /// covariance and the cross-covariance stays consistent with the suboptimal gain.
+    /// The parameter blocks named in `hold` ([`HOLD_SCALE`], [`HOLD_BIAS`]) are consider states
+    /// (Schmidt-Kalman): not corrected, their block keeps its covariance, and the
+    /// cross-covariance stays consistent with the suboptimal gain.
     #[inline(always)]
-    fn scalar_update(&mut self, dx: &mut [f64; 6], i: usize, r: f64, rv: f64, consider_bias: bool) {
+    fn scalar_update(&mut self, dx: &mut [f64; N], i: usize, r: f64, rv: f64, hold: u8) {
         let p = &mut self.p;
         let inv_s = 1.0 / (p[i][i] + rv);
-        let mut k = [0.0; 6];
+        let mut k = [0.0; N];
         let row = p[i];
-        let n = if consider_bias { 3 } else { 6 };
-        for j in 0..n {
-            k[j] = row[j] * inv_s;
+        let mut on = [true; N];
+        for j in 0..3 {
+            on[SC + j] = hold & HOLD_SCALE == 0;
+            on[BI + j] = hold & HOLD_BIAS == 0;
+        }
+        for j in 0..N {
+            if on[j] {
+                k[j] = row[j] * inv_s;
+            }
         }
         let innov = r - dx[i];
-        for j in 0..n {
+        for j in 0..N {
             dx[j] += k[j] * innov;
         }
-        for a in 0..n {
-            for b in a..6 {
-                let v = p[a][b] - k[a] * row[b];
+        // P − K h P − P hᵀ Kᵀ + K S Kᵀ (h P = row): the optimal −row row/S between corrected
+        // states, −k row between a corrected and a held one, unchanged between held ones.
+        let s_inn = p[i][i] + rv;
+        for a in 0..N {
+            for b in a..N {
+                let v = p[a][b] - k[a] * row[b] - row[a] * k[b] + k[a] * k[b] * s_inn;
                 p[a][b] = v;
                 p[b][a] = v;
             }
@@ -541,7 +591,7 @@ impl Mekf {
             let (b, p) = (&self.bias, &self.p);
             let floor = 0.1 * rest_gyr;
             (0..3).all(|i| {
-                (gl[i] - b[i]).abs() < 3.0 * p[3 + i][3 + i].sqrt() + floor
+                (gl[i] - b[i]).abs() < 3.0 * p[BI + i][BI + i].sqrt() + floor
                     && gl[i].abs() < bias_clip
             })
         };
@@ -647,16 +697,25 @@ impl Mekf {
         };
         let dt = sane_dt(dt);
         let g = self.gyro.filter(gyr);
-        let w = [
+        let u = [
             g[0] - self.bias[0],
             g[1] - self.bias[1],
             g[2] - self.bias[2],
+        ];
+        let sc = &self.scale;
+        let w = [
+            u[0] * (1.0 + sc[0]),
+            u[1] * (1.0 + sc[1]),
+            u[2] * (1.0 + sc[2]),
         ];
         let q = integrate_fast(&q0, &w, dt);
         let r = to_matrix(&q);
         let w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
         self.pending_dt += dt;
         self.pending_w2dt += w2 * dt;
+        for i in 0..3 {
+            self.pending_udt[i] += u[i] * dt;
+        }
         // (NaN before the first interval: the comparison fails and the coefficients are made.)
         let same_dt = (dt - self.coef_dt).abs() <= 1e-9 * dt;
         if !same_dt {
@@ -740,23 +799,39 @@ impl Mekf {
         // measurement updates run once per `update_interval` of accumulated time. The
         // measurements are low-passed or slowly varying (bandwidth well under 1/interval), so
         // this loses nothing measurable and keeps the cost per sample low at high rates.
-        let mut dx = [0.0; 6];
+        let mut dx = [0.0; N];
         if due {
             let pr = self.params;
             let inv_t = 1.0 / t;
-            self.predict_cov(&r, t, self.pending_w2dt * inv_t);
+            let ud = self.pending_udt;
+            let u_mean = [ud[0] * inv_t, ud[1] * inv_t, ud[2] * inv_t];
+            self.predict_cov(&r, t, &u_mean, self.pending_w2dt * inv_t);
             self.pending_dt = 0.0;
             self.pending_w2dt = 0.0;
+            self.pending_udt = [0.0; 3];
             self.since_inconsistent += t;
-            let mut frozen = self.rate2_lp > pr.bias_freeze_gyr * pr.bias_freeze_gyr
-                || self.since_inconsistent < pr.tau_acc;
+            // Parameters held as consider states by the attitude measurements: the bias
+            // during fast rotation, the scale factor under sustained acceleration, both for a
+            // window after an inconsistent innovation.
+            let mut hold = if self.since_inconsistent < pr.tau_acc {
+                HOLD_SCALE | HOLD_BIAS
+            } else {
+                let mut h = 0;
+                if self.rate2_lp > pr.bias_freeze_gyr * pr.bias_freeze_gyr {
+                    h |= HOLD_BIAS;
+                }
+                if self.acc_level2 > pr.scale_acc_max * pr.scale_acc_max {
+                    h |= HOLD_SCALE;
+                }
+                h
+            };
             if rest {
                 // One independent bias observation per rest_tau: the variance per update is
                 // scaled by rest_tau/t so that the information per second is rate-independent.
                 let rv = pr.rest_bias_noise * pr.rest_bias_noise * pr.rest_tau * inv_t;
                 let gl = self.gyr_rest_lp;
                 for i in 0..3 {
-                    self.scalar_update(&mut dx, 3 + i, gl[i] - self.bias[i], rv, false);
+                    self.scalar_update(&mut dx, BI + i, gl[i] - self.bias[i], rv, 0);
                 }
             }
             let l = self.acc_lp;
@@ -782,11 +857,11 @@ impl Mekf {
                     if e * e > 9.0 * s2 {
                         self.p[i][i] += e * e - s2;
                         self.since_inconsistent = 0.0;
-                        frozen = true;
+                        hold = HOLD_SCALE | HOLD_BIAS;
                     }
                 }
-                self.scalar_update(&mut dx, 0, uy, rv, frozen);
-                self.scalar_update(&mut dx, 1, -ux, rv, frozen);
+                self.scalar_update(&mut dx, 0, uy, rv, hold);
+                self.scalar_update(&mut dx, 1, -ux, rv, hold);
             }
             if let Some((f2, mn)) = mag_meas {
                 // The heading of the levelled field also moves with an inclination error,
@@ -801,7 +876,7 @@ impl Mekf {
                 let rv = (pr.mag_noise * pr.mag_noise * f2 + var_tilt) * pr.tau_mag * inv_t;
                 let z = atan2_small(mn[0], mn[1]);
                 let innov = wrap(z - dx[2]) + dx[2];
-                self.scalar_update(&mut dx, 2, innov, rv, frozen);
+                self.scalar_update(&mut dx, 2, innov, rv, hold);
             }
             self.refresh_sigma();
         }
@@ -822,9 +897,10 @@ impl Mekf {
                 self.acc_lp = rot(&rc, &self.acc_lp);
                 self.acc_lp1 = rot(&rc, &self.acc_lp1);
             }
+            let (bc, sc) = (self.params.bias_clip, self.params.scale_clip);
             for i in 0..3 {
-                self.bias[i] =
-                    (self.bias[i] + dx[3 + i]).clamp(-self.params.bias_clip, self.params.bias_clip);
+                self.bias[i] = (self.bias[i] + dx[BI + i]).clamp(-bc, bc);
+                self.scale[i] = (self.scale[i] + dx[SC + i]).clamp(-sc, sc);
             }
             renormalize(&mul(&dq, &q))
         } else {
