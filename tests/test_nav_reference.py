@@ -96,6 +96,7 @@ def test_our_eskf_in_pyshoe_settings_follows_their_filter_on_their_stances():
     dt = 1 / 200
     tr = sd.track(rec, mode="foot", zero_velocity=labels, acc_attitude=1.0, g=9.8029,
                   acc_noise=0.5 * math.sqrt(dt), gyr_noise=math.radians(0.5) * math.sqrt(dt),
+                  acc_impact_noise=0.0,
                   use_zaru=False, level_sigma=0.0, acc_bias_walk=0.0, gyr_bias_walk=0.0,
                   init_acc_bias_sigma=1e-9, init_gyr_bias_sigma=1e-9, smooth=False)
     ours = pyshoe_armse(tr.pos, rec.truth.pos)

@@ -69,8 +69,12 @@ class DetectorSettings:
     over ±``floor_median_s`` s) and below ``gamma_hi``, where that window holds a gait cycle
     (peak ≥ ``ratio``² × floor). Runs shorter than ``min_run_s`` s are dropped, then every run
     loses ``trim_s`` s at each end (heel strike and heel-off still move the foot: a ZUPT there
-    pulls the stride short; 10 ms lowers PyShoe's ARMSE by 0.003 m). ``g`` m/s²:
-    None uses the recording's rest.
+    pulls the stride short; 10 ms lowers PyShoe's ARMSE by 0.003 m). Missed-stance recovery
+    (adaptive; ``recover_gap`` 0 = off): runs closer than ``min_swing_s`` s are one foot-down
+    event; an interval between events longer than ``recover_gap`` × the local stride period
+    (median of the neighbouring intervals) is searched, near each expected stance time, for a
+    dip of the statistic that reaches this gait's stance level and rises to a swing on both
+    sides (``strapdown_core::nav::detector``). ``g`` m/s²: None uses the recording's rest.
     """
 
     method: str = "adaptive"
@@ -85,6 +89,8 @@ class DetectorSettings:
     floor_median_s: float = 3.0
     min_run_s: float = 0.03
     trim_s: float = 0.01
+    recover_gap: float = 1.6
+    min_swing_s: float = 0.2
 
     def core_params(self, g: float) -> dict[str, float]:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
@@ -97,7 +103,10 @@ class DetectorSettings:
 class FootSettings:
     """The foot INS (SI units; noise densities per √s, biases' random walks per √s).
 
-    ``acc_noise`` m/s²/√s and ``gyr_noise`` rad/s/√s drive velocity and attitude; bias walks
+    ``acc_noise`` m/s²/√s and ``gyr_noise`` rad/s/√s drive velocity and attitude;
+    ``acc_impact_noise`` (1/√s) adds that much velocity noise density per m/s² of specific
+    force beyond g (heel-strike shocks of 5–14 g: their errors scale with the shock, and
+    without it the stance's ZUPT explains them as attitude error); bias walks
     ``acc_bias_walk``, ``gyr_bias_walk``; ``zupt_sigma`` m/s and ``zaru_sigma`` rad/s the
     update noises (``zupt_soft``: see :func:`_zupt_sigma`; ZARU only while the rate is below
     ``zaru_gate`` rad/s, because a stance foot rolls from heel to toe); ``init_*_sigma`` the
@@ -134,6 +143,7 @@ class FootSettings:
     gyr_noise: float = math.radians(0.5)
     acc_bias_walk: float = 1e-3
     gyr_bias_walk: float = 1e-5
+    acc_impact_noise: float = 0.01
     zupt_sigma: float = 0.02
     zaru_sigma: float = 0.01
     use_zaru: bool = True

@@ -33,7 +33,7 @@ fn take(d: &Bound<'_, PyDict>, expected: &[&str], what: &str) -> PyResult<Vec<f6
         .collect()
 }
 
-const DET_KEYS: [&str; 10] = [
+const DET_KEYS: [&str; 12] = [
     "window_s",
     "sigma_a",
     "sigma_w",
@@ -44,6 +44,8 @@ const DET_KEYS: [&str; 10] = [
     "floor_window_s",
     "floor_median_s",
     "min_run_s",
+    "recover_gap",
+    "min_swing_s",
 ];
 
 fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
@@ -59,10 +61,12 @@ fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
         floor_window_s: v[7],
         floor_median_s: v[8],
         min_run_s: v[9],
+        recover_gap: v[10],
+        min_swing_s: v[11],
     })
 }
 
-const INS_KEYS: [&str; 28] = [
+const INS_KEYS: [&str; 29] = [
     "g",
     "acc_noise",
     "gyr_noise",
@@ -91,6 +95,7 @@ const INS_KEYS: [&str; 28] = [
     "acc_attitude",
     "max_gap_s",
     "max_unaided_s",
+    "acc_impact_noise",
 ];
 
 fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
@@ -124,6 +129,7 @@ fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
         acc_attitude: v[25],
         max_gap_s: v[26],
         max_unaided_s: v[27],
+        acc_impact_noise: v[28],
     })
 }
 

@@ -16,6 +16,18 @@
 //! rest of a noisy sensor). The floor is steadied by a running median over
 //! ±`floor_median_s` (a few strides).
 //! Runs shorter than `min_run_s` are dropped: a stance lasts at least a few tens of ms.
+//!
+//! Missed-stance recovery (adaptive, `recover_gap > 0`): a walking or running foot is on the
+//! ground once per stride, and one missed stance of a running stride (a 35 ms stance whose
+//! statistic sits 6× above its neighbours') leaves two strides unaided and cost a PyShoe trial
+//! 0.06 → 0.29 m. Stance runs closer than `min_swing_s` (no foot swings that fast) are one
+//! foot-down event; where the interval between two events exceeds `recover_gap` times the
+//! median of the neighbouring intervals (the local stride period, accepted between 0.5 and
+//! 2 s), the `k = round(interval/period) − 1` missing events are looked for within a quarter
+//! period of their expected times. The lowest statistic there is taken as a stance if it is
+//! below `gamma_hi`, within `ratio` of the neighbouring events' lowest values (a stance of this
+//! gait), and the swing on both sides rises `ratio^1.5` above it (a dip between swings, not a
+//! slow swing); its core, the samples within `√ratio` of that minimum, becomes zero velocity.
 
 // Index loops mirror the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
@@ -43,6 +55,11 @@ pub struct DetectorParams {
     pub floor_median_s: f64,
     /// Both: shortest zero-velocity run kept, s (0 keeps all).
     pub min_run_s: f64,
+    /// Adaptive: an interval between foot-down events longer than this many local stride
+    /// periods is searched for a missed stance (0 = off).
+    pub recover_gap: f64,
+    /// Adaptive: stance runs closer than this, s, are one foot-down event.
+    pub min_swing_s: f64,
 }
 
 impl Default for DetectorParams {
@@ -58,6 +75,8 @@ impl Default for DetectorParams {
             floor_window_s: 0.75,
             floor_median_s: 3.0,
             min_run_s: 0.0,
+            recover_gap: 1.6,
+            min_swing_s: 0.2,
         }
     }
 }
@@ -220,8 +239,123 @@ pub fn adaptive_zv(stat: &[f64], dt: f64, p: &DetectorParams) -> Vec<bool> {
             s < p.gamma_lo || (s < p.gamma_hi && s < p.ratio * f && cycle_or_rest)
         })
         .collect();
-    drop_short_runs(&mut zv, (p.min_run_s / dt).round() as usize);
+    let min_len = (p.min_run_s / dt).round() as usize;
+    drop_short_runs(&mut zv, min_len);
+    if p.recover_gap > 0.0 {
+        recover_missed(&mut zv, stat, dt, p, min_len.max(1));
+    }
     zv
+}
+
+/// `(start, stop)` of every `true` run.
+fn runs(zv: &[bool]) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < zv.len() {
+        if zv[k] {
+            let a = k;
+            while k < zv.len() && zv[k] {
+                k += 1;
+            }
+            out.push((a, k));
+        } else {
+            k += 1;
+        }
+    }
+    out
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    let mid = v.len() / 2;
+    *v.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+fn finite_max(x: &[f64]) -> f64 {
+    x.iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Missed-stance recovery (module docs): marks the core of each recovered stance in `zv`.
+fn recover_missed(zv: &mut [bool], stat: &[f64], dt: f64, p: &DetectorParams, min_len: usize) {
+    const NEIGHBOURS: usize = 4;
+    let min_swing = (p.min_swing_s / dt).round() as usize;
+    let mut ev: Vec<(usize, usize)> = Vec::new();
+    for (a, b) in runs(zv) {
+        match ev.last_mut() {
+            Some(last) if a - last.1 < min_swing => last.1 = b,
+            _ => ev.push((a, b)),
+        }
+    }
+    if ev.len() < 4 {
+        return;
+    }
+    let ev_min: Vec<f64> = ev
+        .iter()
+        .map(|&(a, b)| stat[a..b].iter().copied().fold(f64::INFINITY, f64::min))
+        .collect();
+    let d: Vec<usize> = ev.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    let (contrast, core) = (p.ratio.powf(1.5), p.ratio.sqrt());
+    let mut add: Vec<(usize, usize)> = Vec::new();
+    for i in 0..d.len() {
+        let lo = i.saturating_sub(NEIGHBOURS);
+        let hi = (i + NEIGHBOURS + 1).min(d.len());
+        let mut neigh: Vec<f64> = d[lo..i]
+            .iter()
+            .chain(&d[i + 1..hi])
+            .map(|&x| x as f64)
+            .collect();
+        if neigh.len() < 2 {
+            continue;
+        }
+        let period = median(&mut neigh);
+        let di = d[i] as f64;
+        if !(0.5..=2.0).contains(&(period * dt)) || di < p.recover_gap * period {
+            continue;
+        }
+        let k = (di / period).round() as usize;
+        if !(2..=4).contains(&k) {
+            continue;
+        }
+        let (prev_stop, next_start) = (ev[i].1, ev[i + 1].0);
+        let mut mins: Vec<f64> = ev_min[lo..(i + NEIGHBOURS + 2).min(ev.len())].to_vec();
+        let level = p.ratio * median(&mut mins);
+        for j in 1..k {
+            let c = ev[i].0 as f64 + j as f64 * di / k as f64;
+            let h = 0.25 * period;
+            let a0 = ((c - h).max(prev_stop as f64)) as usize;
+            let b0 = ((c + h + 1.0) as usize).min(next_start);
+            if b0 < a0 + 3 {
+                continue;
+            }
+            let m = (a0..b0)
+                .min_by(|&x, &y| stat[x].total_cmp(&stat[y]))
+                .unwrap();
+            let smin = stat[m];
+            if !(smin < p.gamma_hi && smin <= level) {
+                continue;
+            }
+            let swing_ok = finite_max(&stat[prev_stop..m]) >= contrast * smin
+                && finite_max(&stat[m..next_start]) >= contrast * smin;
+            if !swing_ok {
+                continue;
+            }
+            let (mut a, mut b) = (m, m + 1);
+            while a > prev_stop && stat[a - 1] < core * smin {
+                a -= 1;
+            }
+            while b < next_start && stat[b] < core * smin {
+                b += 1;
+            }
+            if b - a >= min_len {
+                add.push((a, b));
+            }
+        }
+    }
+    for (a, b) in add {
+        zv[a..b].iter_mut().for_each(|z| *z = true);
+    }
 }
 
 #[cfg(test)]
@@ -268,6 +402,61 @@ mod tests {
             stat[k],
             direct
         );
+    }
+
+    /// Strides of 0.8 s at 200 Hz: swing at 1e7, 100 ms stances at 6e4 with every third one
+    /// stiller (1e4, which sets the floor), one stance (stride 5) only reaching 2e5 (above
+    /// `ratio` × floor), and a mid-swing dip of 2e5 in stride 8 between two detected stances.
+    fn gait(dt: f64) -> (Vec<f64>, usize, usize) {
+        let period = (0.8 / dt) as usize;
+        let stance = (0.1 / dt) as usize;
+        let mut stat = vec![1e7; 12 * period];
+        for s in 0..12 {
+            let lvl = if s == 5 {
+                2e5
+            } else if s % 3 == 0 {
+                1e4
+            } else {
+                6e4
+            };
+            stat[s * period..s * period + stance].fill(lvl);
+        }
+        let mid = 8 * period + period / 2;
+        stat[mid..mid + stance / 2].fill(2e5);
+        (stat, 5 * period + stance / 2, mid + 2)
+    }
+
+    #[test]
+    fn a_missed_stride_stance_is_recovered_a_mid_swing_dip_is_not() {
+        let dt = 0.005;
+        let (stat, missed, dip) = gait(dt);
+        let p = DetectorParams {
+            recover_gap: 0.0,
+            min_run_s: 0.03,
+            ..DetectorParams::default()
+        };
+        let zv = adaptive_zv(&stat, dt, &p);
+        assert!(
+            !zv[missed] && !zv[dip],
+            "the fixture must be missed without recovery"
+        );
+        assert!(zv[(0.8 / dt) as usize * 4 + 5]);
+        let zv = adaptive_zv(
+            &stat,
+            dt,
+            &DetectorParams {
+                recover_gap: 1.6,
+                ..p
+            },
+        );
+        assert!(zv[missed], "missed stance not recovered");
+        assert!(
+            !zv[dip],
+            "a mid-swing dip of a regular stride was taken for a stance"
+        );
+        // Its whole 100 ms core, nothing of the swing around it.
+        let n = zv[missed - 40..missed + 40].iter().filter(|&&z| z).count();
+        assert_eq!(n, (0.1 / dt) as usize);
     }
 
     #[test]

@@ -45,6 +45,10 @@ pub struct FootInsParams {
     pub gyr_noise: f64,
     pub acc_bias_walk: f64,
     pub gyr_bias_walk: f64,
+    /// Extra velocity noise density per m/s² of specific force beyond `g` (1/√s): at heel
+    /// strike a strapped IMU sees 10 g shocks whose errors (mount vibration, bandwidth,
+    /// nonlinearity) scale with the shock, not the attitude; 0 = off.
+    pub acc_impact_noise: f64,
     pub zaru_sigma: f64,
     pub use_zaru: bool,
     /// ZARU only while `|ω − b_g|` is below this, rad/s: a rolling stance foot turns.
@@ -95,6 +99,7 @@ impl Default for FootInsParams {
             gyr_noise: 0.5_f64.to_radians(),
             acc_bias_walk: 1e-3,
             gyr_bias_walk: 1e-5,
+            acc_impact_noise: 0.0,
             zaru_sigma: 0.005,
             use_zaru: true,
             zaru_gate: 0.02,
@@ -343,8 +348,10 @@ impl FootIns {
         add_block_cols(&mut pn, IV, &m_cf, &a_, IBA);
         add_block_cols(&mut pn, IT, &m_c, &a_, IBG);
         let s = &self.params;
+        let f_excess = (quat::norm3(&f) - s.g).max(0.0);
+        let sa = s.acc_noise + s.acc_impact_noise * f_excess;
         let qd = [
-            (IV, s.acc_noise * s.acc_noise * dt),
+            (IV, sa * sa * dt),
             (IT, s.gyr_noise * s.gyr_noise * dt),
             (IBA, s.acc_bias_walk * s.acc_bias_walk * dt),
             (IBG, s.gyr_bias_walk * s.gyr_bias_walk * dt),
@@ -625,6 +632,28 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn impact_noise_grows_with_the_shock_only() {
+        let p = FootInsParams {
+            acc_impact_noise: 0.01,
+            ..FootInsParams::default()
+        };
+        let var_after = |acc: Vec3, params: FootInsParams| {
+            let mut ins = FootIns::new(params, [0.0; 3], quat::IDENTITY);
+            let before = ins.cov[IV][IV];
+            ins.propagate(&[0.0; 3], &acc, 0.005);
+            ins.cov[IV][IV] - before
+        };
+        let base = FootInsParams::default();
+        // Below g: no change; a 10 g shock: density acc_noise + 0.01 · (|f| − g).
+        let quiet = [0.0, 0.0, 9.0];
+        assert!((var_after(quiet, p) - var_after(quiet, base)).abs() < 1e-15);
+        let shock = [0.0, 0.0, 98.0];
+        let want = (p.acc_noise + 0.01 * (98.0 - p.g)).powi(2) * 0.005;
+        let got = var_after(shock, p) - (var_after(shock, base) - p.acc_noise.powi(2) * 0.005);
+        assert!((got - want).abs() < 1e-12 * want.max(1.0), "{got} {want}");
     }
 
     #[test]
