@@ -263,3 +263,22 @@ def test_stairs_keep_their_height_with_the_level_floor_aid():
         rec = sd.load(DATA / "xio_gait" / "x-imu" / "stairsAndCorridor_CalInertialAndMag.csv")
     tr = sd.track(rec)
     assert 2.4 < tr.pos[-1, 2] - tr.pos[0, 2] < 3.6
+
+
+@needs_data
+def test_a_missed_running_stance_is_recovered_from_the_stride_period():
+    # PyShoe trial 2017-11-27-11-13-41 (fast walk, 80 ms stances): the adaptive rule misses
+    # the stance at 2.26-2.30 s, leaving two strides unaided; the stride-period search finds
+    # it where the authors' own per-trial-tuned labels have a stance too.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = sd.load(DATA / "pyshoe_vicon" / "2017-11-27-11-13-41.mat")
+    on, _ = nv.detect_zero_velocity(rec, nv.DetectorSettings())
+    off, _ = nv.detect_zero_velocity(rec, nv.DetectorSettings(recover_gap=0.0))
+    assert not (off & ~on).any()  # recovery only adds
+    new = np.flatnonzero(on & ~off)
+    assert 5 <= len(new) <= 20 and 2.2 < rec.t[new[0]] - rec.t[0] < rec.t[new[-1]] - rec.t[0] < 2.35
+    assert rec.truth.extra["zv_shoe_opt"][new].all()
+    scores = [sd.evaluate(sd.track(rec, detector=nv.DetectorSettings(recover_gap=g)), rec,
+                          align="pyshoe").armse_2d for g in (0.0, 1.6)]
+    assert scores[1] < 0.07 < 0.08 < scores[0], scores
