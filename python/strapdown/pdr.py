@@ -119,9 +119,16 @@ class PdrSettings:
     hde_half_window: int = 3
     min_on_grid: float = 0.75
     max_hde_drift_deg_s: float = 1.0
+    mag_trust: bool = True
+    mag_trust_deg: float = 9.0
+    mag_norm_tol: float = 0.2
+    mag_corr_s: float = 2.0
+    drift_prior_deg_s: float = 0.2
+    hde_trust_sigmas: float = 2.0
     floor_height: float | None = None
     pointing: str = "y"
     freq_window: int = 3
+    gait_cv: float | None = 0.025
 
     def __post_init__(self) -> None:
         if self.pointing not in ("y", "y-z"):
@@ -336,11 +343,31 @@ def step_lengths(t_steps: np.ndarray, stairs: np.ndarray | None = None,
         pad = np.pad(dt, h, mode="edge")
         dt = np.median(np.lib.stride_tricks.sliding_window_view(pad, 2 * h + 1), axis=1)
     f = 1.0 / dt
-    if s.step_model == "walk-ratio":
-        return s.walk_ratio_m_per_spm * 60.0 * f
     level = ok if stairs is None else ok & ~np.asarray(stairs, dtype=bool)
     f_pref = float(np.median(f[level])) if level.sum() >= 3 else 1.0 / typical
+    f = f_pref + frequency_weight(f[level] if level.sum() >= 3 else f, s) * (f - f_pref)
+    if s.step_model == "walk-ratio":
+        return s.walk_ratio_m_per_spm * 60.0 * f
     return s.preferred_speed / f_pref**2 * f
+
+
+def frequency_weight(f: np.ndarray, settings: PdrSettings | None = None) -> float:
+    """How much of a step's measured frequency deviation from the walk's median is the gait's
+    (0–1): var_gait / (var_gait + var_noise), with the gait's own step-time variability
+    ``gait_cv`` (healthy adults walking steadily: 2–3 %, Hausdorff 2005) and the measured
+    spread of ``f`` (Hz, robust coefficient of variation) as gait plus peak-timing noise. A
+    hand-held phone's peaks jitter (measured 5–8 % after the 3-step median, with the
+    alternating intervals of timing noise), so a step's frequency says little about its
+    length and the walk's median cadence carries the walker's length. ``gait_cv=None``
+    keeps every deviation (weight 1)."""
+    s = settings or PdrSettings()
+    f = np.asarray(f, dtype=np.float64)
+    f = f[np.isfinite(f)]
+    if s.gait_cv is None or len(f) < 3:
+        return 1.0
+    med = float(np.median(f))
+    cv = 1.4826 * float(np.median(np.abs(f - med))) / med if med > 0 else 0.0
+    return float(min(1.0, s.gait_cv**2 / cv**2)) if cv > 0 else 1.0
 
 
 def _record_date(rec: Recording) -> _dt.datetime | None:
@@ -393,39 +420,72 @@ def _heading_offset(acc_h: np.ndarray, fwd: np.ndarray, walking: np.ndarray) -> 
     return float(_wrap(ang))
 
 
+@dataclass
+class _MagFit:
+    """The magnetometer's reference for our gyro frame (see :func:`_mag_reference`)."""
+
+    ref: np.ndarray          # (N,) rad: rotation of our 6-D frame onto magnetic east/north
+    drift: float             # rad/s gyro yaw drift included in ``ref``
+    drift_sigma: float       # rad/s standard deviation of ``drift``
+    scatter_deg: float       # robust SD of the magnetometer heading about the fitted line
+    norm_ratio: float        # median field strength / the model's (NaN without a model)
+    trusted: bool            # steady and plausible: its heading may overrule HDE's drift
+    why: str = ""
+
+
+def _weighted_median(x: np.ndarray, w: np.ndarray) -> float:
+    o = np.argsort(x)
+    c = np.cumsum(w[o])
+    return float(x[o][np.searchsorted(c, 0.5 * c[-1])])
+
+
 def _mag_reference(t: np.ndarray, q: np.ndarray, mag: np.ndarray, use: np.ndarray,
-                   expect: geomag.GeomagField | None, fit_drift: bool
-                   ) -> tuple[np.ndarray, float, str]:
-    """Rotation (rad, per sample) of our 6-D frame onto magnetic east/north, and the gyro's
-    yaw drift (rad/s) it includes.
+                   expect: geomag.GeomagField | None, fit_drift: bool,
+                   s: PdrSettings | None = None, fit_if_trusted: bool = False) -> _MagFit:
+    """Rotation (rad, per sample) of our 6-D frame onto magnetic east/north, the gyro's yaw
+    drift (rad/s) it includes, and whether the magnetometer can be trusted for heading.
 
     Each usable sample says where magnetic north lies in our frame; the samples are weighted
     by how close their field strength and dip are to the model's (or to the walk's median) and
-    averaged over the walk. With ``fit_drift`` the reference is a straight line in time (a
-    constant gyro yaw bias), fitted robustly: disturbances are local and average out along a
-    walk, a bias grows steadily.
+    averaged over the walk. The reference is a straight line in time (a constant gyro yaw
+    bias), fitted robustly: disturbances are local and average out along a walk, a bias grows
+    steadily. The fitted slope has a standard error from the residual scatter, with samples
+    counted as independent only every ``mag_corr_s`` (a disturbance is a place, passed in
+    about a second or two); it is combined with the prior on a calibrated gyro's residual
+    bias (``drift_prior_deg_s``), so a short or noisy walk yields almost no drift while a
+    long clean one is followed. Without ``fit_drift`` (or ``fit_if_trusted`` and a trusted
+    magnetometer) the reference is constant.
+
+    The magnetometer is *trusted* when its heading stays within ``mag_trust_deg`` (robust SD)
+    of the gyro's over the walk after the drift, and its strength is within
+    ``mag_norm_tol`` of the model's when a model is known: a clean field (the Microsoft
+    buildings: 3–8°) rather than a disturbed one (IPIN: 10–17°, 63–76 % of the model's
+    strength).
     """
+    s = s or PdrSettings()
     n = len(t)
     mn = quat_rotate(q, mag)
     alpha = np.arctan2(mn[:, 1], mn[:, 0])  # where magnetic north lies in our frame
     norm = np.linalg.norm(mag, axis=1)
     dip = np.degrees(np.arctan2(-mn[:, 2], np.hypot(mn[:, 0], mn[:, 1])))
     ok = use & np.isfinite(alpha)
+    nan = float("nan")
     if not ok.any():
-        return np.full(n, np.nan), 0.0, "no usable magnetometer sample"
+        return _MagFit(np.full(n, np.nan), 0.0, nan, nan, nan, False,
+                       "no usable magnetometer sample")
     if expect is not None:
         w = np.exp(-0.5 * ((norm - expect.total) / 10.0) ** 2
                    - 0.5 * ((dip - expect.inclination_deg) / 15.0) ** 2)
+        norm_ratio = float(np.median(norm[ok]) / expect.total)
     else:
         med = np.median(norm[ok])
         w = np.exp(-0.5 * ((norm - med) / 10.0) ** 2)
+        norm_ratio = nan
     w = np.where(ok, w, 0.0)
     if w.sum() <= 0:
         w = ok.astype(float)
     d = np.pi / 2 - alpha
     c0 = _circ_mean(d, w)
-    if not fit_drift:
-        return np.full(n, c0), 0.0, ""
     r = _wrap(d - c0)
     tm = float(np.sum(w * t) / np.sum(w))
     x = t - tm
@@ -438,8 +498,26 @@ def _mag_reference(t: np.ndarray, q: np.ndarray, mag: np.ndarray, use: np.ndarra
         if abs(np.linalg.det(a)) < 1e-12:
             break
         c1, slope = np.linalg.solve(a, bvec)
-    slope = float(np.clip(slope, -math.radians(1.0), math.radians(1.0)))
-    return c0 + c1 + slope * x, slope, ""
+    res = _wrap(r - c1 - slope * x)
+    sel = w > 0
+    scatter = 1.4826 * _weighted_median(np.abs(res[sel]), w[sel])
+    fs = (np.count_nonzero(ok) - 1) / max(float(np.ptp(t[ok])), 1e-9)
+    n_eff = max((w.sum() ** 2 / np.sum(w * w)) / (fs * s.mag_corr_s), 1.0)
+    var_x = float(np.sum(w * x * x) / w.sum())
+    sig_m = scatter / math.sqrt(n_eff * var_x) if var_x > 0 else math.inf
+    sig_p = math.radians(s.drift_prior_deg_s)
+    # The prior (zero drift, sig_p) and the magnetometer's slope (sig_m) combined.
+    k = sig_p**2 / (sig_p**2 + sig_m**2) if math.isfinite(sig_m) else 0.0
+    drift_sigma = math.sqrt(k) * sig_m if math.isfinite(sig_m) else sig_p
+    trusted = (math.degrees(scatter) < s.mag_trust_deg
+               and (not math.isfinite(norm_ratio) or abs(norm_ratio - 1.0) < s.mag_norm_tol))
+    if not (fit_drift or (fit_if_trusted and trusted)):
+        return _MagFit(np.full(n, c0), 0.0, sig_p, math.degrees(scatter), norm_ratio, trusted)
+    lim = math.radians(1.0)
+    drift = float(np.clip(k * slope, -lim, lim))
+    # x is centred on the weighted mean time, so the offset c1 holds for the shrunk slope.
+    return _MagFit(c0 + c1 + drift * x, drift, drift_sigma, math.degrees(scatter), norm_ratio,
+                   trusted)
 
 
 def calibrate_step_length(rec: Recording, distance_m: float,
@@ -602,6 +680,9 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
             if t[b] - t[a] <= s.max_interval:
                 walking[a:b] = True
     drift_fitted = False
+    # HDE's own drift search: free over ±max_hde_drift_deg_s unless a trusted magnetometer
+    # has measured the drift (then only within its uncertainty).
+    hde_drift_lim = math.radians(s.max_hde_drift_deg_s)
     if st.heading_deg is not None:
         ref = np.full(n, math.radians(st.heading_deg) - fwd[i0])
     elif rec.mag is not None:
@@ -614,15 +695,27 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
             use &= walking
         span = float(np.ptp(t[use])) if use.any() else 0.0
         drift_fitted = s.mag_drift_fit and span >= s.min_drift_fit_s
-        ref, yaw_drift, why = _mag_reference(t, q, np.nan_to_num(mag), use, expect,
-                                             drift_fitted)
-        if yaw_drift:
-            notes.append(f"gyro yaw drift {math.degrees(yaw_drift):+.3f}°/s removed "
-                         "(magnetometer over the walk)")
+        mf = _mag_reference(t, q, np.nan_to_num(mag), use, expect, drift_fitted, s,
+                            fit_if_trusted=s.mag_trust and s.mag_drift_fit)
+        ref = mf.ref
+        mag_trusted = bool(s.mag_trust and mf.trusted)
+        if s.mag_trust:
+            notes.append(f"magnetometer {'trusted' if mf.trusted else 'not trusted'} for "
+                         f"heading: {mf.scatter_deg:.1f}° robust SD about the gyro's heading "
+                         f"(limit {s.mag_trust_deg:g}°), strength "
+                         + (f"{mf.norm_ratio:.0%} of the model's" if math.isfinite(
+                             mf.norm_ratio) else "without a model"))
+        drift_fitted = drift_fitted or (mag_trusted and s.mag_drift_fit)
+        if mf.drift and drift_fitted:
+            notes.append(f"gyro yaw drift {math.degrees(mf.drift):+.3f}°/s "
+                         f"(±{math.degrees(mf.drift_sigma):.3f}) removed (magnetometer over "
+                         "the walk)")
         if not np.isfinite(ref).all():
-            _warn(notes, f"{src}: {why}; heading is relative to the start (0 = east)")
+            _warn(notes, f"{src}: {mf.why}; heading is relative to the start (0 = east)")
             ref = np.full(n, -fwd[i0])
-            drift_fitted = False
+            drift_fitted = mag_trusted = False
+        elif mag_trusted:
+            hde_drift_lim = s.hde_trust_sigmas * mf.drift_sigma
         else:
             # Magnetic north lies at 90° − D counter-clockwise from east.
             ref -= decl
@@ -704,7 +797,7 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
         # The building's axes and a steady gyro drift together: the drift rate that puts the
         # straight steps best on a grid (searched over ±max_hde_drift_deg_s).
         ts_ = t[steps] - t[steps[0]]
-        rates = np.radians(np.linspace(-s.max_hde_drift_deg_s, s.max_hde_drift_deg_s, 201))
+        rates = np.linspace(-hde_drift_lim, hde_drift_lim, 201)
         z = np.exp(1j * s.hde_directions * (H[None, :] - rates[:, None] * ts_[None, :]))
         rate = float(rates[np.argmax(np.abs(z @ gw))])
         Hd = _wrap(H - rate * ts_)
