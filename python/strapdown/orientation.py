@@ -276,7 +276,9 @@ class MekfSettings(_Settings):
         mag_max_reject_s: after this long of continuous rejection, s, the magnetometer is used
             again with its noise σ times ``mag_reject_factor``. 60, 2.
         update_interval_s: the covariance and measurement updates run once per this much time,
-            s (0: every sample); the orientation follows every sample. 0.01.
+            s (0: every sample); the orientation follows every sample. 0.015 (about 67 Hz,
+            far above the bandwidth of the low-passed measurements, under 0.1 Hz; with the
+            9-state covariance it cuts the filter's cost by a quarter against every 10 ms).
         init: ``"acc_mag"`` (default), ``"identity"`` or a quaternion ``(w, x, y, z)``.
     """
 
@@ -308,7 +310,7 @@ class MekfSettings(_Settings):
     mag_new_min_gyr_dps: float = 20.0
     mag_max_reject_s: float = 60.0
     mag_reject_factor: float = 2.0
-    update_interval_s: float = 0.01
+    update_interval_s: float = 0.015
     init: Init = "acc_mag"
 
     _positive: ClassVar = ("gyro_noise_dps_rthz", "bias_init_dps", "bias_clip_dps",

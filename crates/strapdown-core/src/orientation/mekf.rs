@@ -128,7 +128,7 @@ impl Default for MekfParams {
             mag_new_min_gyr: 20.0 * d,
             mag_max_reject: 60.0,
             mag_reject_factor: 2.0,
-            update_interval: 0.01,
+            update_interval: 0.015,
             init: Init::AccMag,
         }
     }
@@ -537,28 +537,43 @@ impl Mekf {
         let inv_s = 1.0 / (p[i][i] + rv);
         let mut k = [0.0; N];
         let row = p[i];
-        let mut on = [true; N];
-        for j in 0..3 {
-            on[SC + j] = hold & HOLD_SCALE == 0;
-            on[BI + j] = hold & HOLD_BIAS == 0;
-        }
-        for j in 0..N {
-            if on[j] {
+        let innov = r - dx[i];
+        if hold == 0 {
+            for j in 0..N {
                 k[j] = row[j] * inv_s;
+                dx[j] += k[j] * innov;
+            }
+            // Full rows (contiguous, vectorisable) in a form that is bitwise symmetric:
+            // (row_a·row_b)·inv_s is the same product for (a, b) and (b, a).
+            for a in 0..N {
+                for b in 0..N {
+                    p[a][b] -= (row[a] * row[b]) * inv_s;
+                }
+            }
+            return;
+        }
+        // Held blocks: gain 0, and P − K h P − P hᵀ Kᵀ + K S Kᵀ (h P = row) written as
+        // P − k cᵀ − row kᵀ with c = row − k S (0 where corrected, row where held).
+        let mut c = [0.0; N];
+        for j in 0..N {
+            let on = match j {
+                SC..BI => hold & HOLD_SCALE == 0,
+                BI.. => hold & HOLD_BIAS == 0,
+                _ => true,
+            };
+            if on {
+                k[j] = row[j] * inv_s;
+                dx[j] += k[j] * innov;
+            } else {
+                c[j] = row[j];
             }
         }
-        let innov = r - dx[i];
-        for j in 0..N {
-            dx[j] += k[j] * innov;
-        }
-        // P − K h P − P hᵀ Kᵀ + K S Kᵀ (h P = row): the optimal −row row/S between corrected
-        // states, −k row between a corrected and a held one, unchanged between held ones.
+        // As above, bitwise symmetric: k_a·c_b + k_b·c_a is one sum of the same two products
+        // for (a, b) and (b, a), and row·k = k·c + k·k·S summed likewise.
         let s_inn = p[i][i] + rv;
         for a in 0..N {
-            for b in a..N {
-                let v = p[a][b] - k[a] * row[b] - row[a] * k[b] + k[a] * k[b] * s_inn;
-                p[a][b] = v;
-                p[b][a] = v;
+            for b in 0..N {
+                p[a][b] -= (k[a] * c[b] + k[b] * c[a]) + (k[a] * k[b]) * s_inn;
             }
         }
     }
