@@ -22,6 +22,7 @@ Protocols (../shared/data/README.md):
 
     python bench/foot.py            # everything (a few seconds)
     python bench/foot.py --quick    # 5 PyShoe trials, the short x-io walk, 2 gx5 walks
+    python bench/foot.py --sensitivity   # the default beside its neighbouring settings
 """
 
 from __future__ import annotations
@@ -180,10 +181,56 @@ def run(quick: bool) -> int:
     return 0
 
 
+NEIGHBOURS = {
+    "default": {},
+    "no missed-stance recovery (recover_gap=0)": dict(detector=nv.DetectorSettings(
+        recover_gap=0.0)),
+    "recover_gap 1.4": dict(detector=nv.DetectorSettings(recover_gap=1.4)),
+    "recover_gap 1.8": dict(detector=nv.DetectorSettings(recover_gap=1.8)),
+    "min_swing_s 0.15": dict(detector=nv.DetectorSettings(min_swing_s=0.15)),
+    "min_swing_s 0.3": dict(detector=nv.DetectorSettings(min_swing_s=0.3)),
+    "no impact noise (acc_impact_noise=0)": dict(acc_impact_noise=0.0),
+    "acc_impact_noise 0.005": dict(acc_impact_noise=0.005),
+    "acc_impact_noise 0.02": dict(acc_impact_noise=0.02),
+    "detector ratio 9": dict(detector=nv.DetectorSettings(ratio=9.0)),
+    "detector ratio 11": dict(detector=nv.DetectorSettings(ratio=11.0)),
+}
+
+
+def sensitivity() -> int:
+    """The default configuration beside its neighbours, one setting changed per row."""
+    shoe = sorted((DATA / "pyshoe_vicon").glob("*.mat"))
+    xio = [DATA / "xio_gait" / "ngimu" / f"{n}.csv" for n in ("short_walk", "long_walk")]
+    gx5 = sorted((DATA / "foot_gx5" / "raw").glob("*.csv"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        recs = {p: sd.load(p) for p in (*shoe, *xio, *gx5)}
+    print(f"Neighbours of the default foot configuration, {time.strftime('%Y-%m-%d')}\n")
+    hdr = (f"{'setting changed':<44}{'PyShoe ARMSE':>13}{'x-io final (m)':>16}"
+           f"{'gx5 final % each':>30}{'gx5 med %':>10}")
+    print(hdr)
+    print("-" * len(hdr))
+    for i, (name, kw) in enumerate(NEIGHBOURS.items()):
+        progress(i + 1, len(NEIGHBOURS), name)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a = [sd.evaluate(sd.track(recs[p], **kw), recs[p], align="pyshoe").armse_2d
+                 for p in shoe]
+            x = [float(np.linalg.norm(sd.track(recs[p], **kw).pos[-1])) for p in xio]
+            g = [sd.evaluate(sd.track(recs[p], **kw), recs[p]).drift_pct for p in gx5]
+        print("\r" + " " * 80 + "\r", end="", file=sys.stderr, flush=True)
+        print(f"{name:<44}{np.mean(a):>13.4f}{' / '.join(f'{v:.3f}' for v in x):>16}"
+              f"{' '.join(f'{v:.2f}' for v in g):>30}{np.median(g):>10.2f}", flush=True)
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a few trials of each dataset")
-    return run(ap.parse_args().quick)
+    ap.add_argument("--sensitivity", action="store_true",
+                    help="the default beside its neighbouring settings, one change per row")
+    args = ap.parse_args()
+    return sensitivity() if args.sensitivity else run(args.quick)
 
 
 if __name__ == "__main__":
