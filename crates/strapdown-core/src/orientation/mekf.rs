@@ -1,10 +1,12 @@
 //! Multiplicative (error-state) extended Kalman filter on the unit quaternion with gyroscope-bias
-//! states: strapdown's main orientation estimator, 6-D and 9-D (`docs/orientation_filter.md`).
+//! and gyroscope scale-factor states: strapdown's main orientation estimator, 6-D and 9-D
+//! (`docs/orientation_filter.md`).
 //!
-//! Nominal state: `q` (sensor → ENU) and the gyro bias `b` (rad/s, sensor frame). Error state
-//! `x = [δθ, δb]` with `q_true = exp(δθ) ⊗ q` (δθ in the navigation frame) and
-//! `b_true = b + δb`; covariance `P` (6×6). Prediction integrates `ω − b`; the error dynamics are
-//! `δθ̇ = −R(q) δb + w_θ`, `δḃ = w_b`.
+//! Nominal state: `q` (sensor → ENU), the gyro bias `b` (rad/s, sensor frame) and the per-axis
+//! scale-factor error `s`; the rate is `ω = (1 + s) ⊙ (g − b)`. Error state `x = [δθ, δs, δb]`
+//! with `q_true = exp(δθ) ⊗ q` (δθ in the navigation frame), `s_true = s + δs`,
+//! `b_true = b + δb`; covariance `P` (9×9). Prediction integrates `ω`; the error dynamics are
+//! `δθ̇ = R(q) diag(g − b) δs − R(q) δb + w_θ`, `δṡ = w_s`, `δḃ = w_b`.
 //!
 //! Measurements, each applied as a linear update of `x` and then folded into `q`, `b`:
 //! - inclination from the accelerometer after a first-order low-pass *in the navigation frame*
