@@ -408,3 +408,85 @@ def test_rolling_the_phone_in_the_hand_is_not_a_turn():
         turn = math.degrees(np.median(r.steps_heading[late]) - np.median(
             r.steps_heading[r.steps_t < 14.0]))
         assert abs(abs(turn) - bend) < 1.5, (pointing, turn, bend)
+
+
+def test_step_frequency_jitter_is_not_taken_for_speed_changes():
+    # A steady walker at 1.8 Hz whose detected peaks jitter by 40 ms (a hand-held phone): the
+    # intervals' spread is timing noise, not a speed change, so the lengths stay close to
+    # v/f̄ = 1.0/1.8 m; taken at face value (gait_cv=None) they scatter.
+    rng = np.random.default_rng(5)
+    t = np.arange(80) / 1.8 + rng.normal(0, 0.04, 80)
+    raw = pdr.step_lengths(t, None, pdr.PdrSettings(gait_cv=None))
+    L = pdr.step_lengths(t, None, pdr.PdrSettings())
+    assert np.std(raw) / np.mean(raw) > 0.04
+    # weight (0.025 / 0.05)² ≈ 0.25 on the 3-step medians' ~5 % spread
+    assert np.std(L) / np.mean(L) < 0.4 * np.std(raw) / np.mean(raw)
+    assert np.median(L) == pytest.approx(1.0 / 1.8, rel=0.02)
+    # The weight is var_gait / var_measured: (0.025 / robust CV of the frequencies)².
+    f = 1.8 * (1 + rng.normal(0, 0.10, 2000))
+    assert pdr.frequency_weight(f) == pytest.approx(0.0625, rel=0.15)
+    assert pdr.frequency_weight(f, pdr.PdrSettings(gait_cv=None)) == 1.0
+    assert pdr.frequency_weight(np.full(10, 1.8)) == 1.0
+
+
+def _straight_walk_with_bias(bias_deg_s: float, disturbed: bool = False, seconds=30.0):
+    rec, _, _ = synthetic_walk(legs=((seconds, 0.0),), seed=4)
+    gyr = rec.gyr.copy()
+    gyr[:, 2] += math.radians(bias_deg_s)
+    rec.gyr = gyr
+    if disturbed:
+        # A building's field: a ±8 µT disturbance (against 20 µT horizontal) that changes
+        # every few metres.
+        t = rec.t
+        d = np.column_stack([8 * np.sin(2 * math.pi * t / 3.1),
+                             8 * np.cos(2 * math.pi * t / 4.3), 0 * t])
+        rec.mag = rec.mag + d
+    return rec
+
+
+def test_clean_magnetometer_removes_gyro_drift_on_a_short_walk():
+    # 30 s east with a 0.5°/s gyro bias (no rest to measure it): a steady field says the
+    # gyro frame turns against north, so its drift is removed although the walk is shorter
+    # than min_drift_fit_s; not trusting the magnetometer leaves ±7.5° at the ends.
+    rec = _straight_walk_with_bias(0.5)
+    on = quiet(track_handheld, rec, start=Start(), hde=False)
+    off = quiet(track_handheld, rec, start=Start(), hde=False, mag_trust=False)
+    assert on.mag_trusted and not off.mag_trusted
+    # (a little less: combined with the 0.2°/s prior on a calibrated gyro's bias)
+    assert on.mag_drift_deg_s == pytest.approx(0.5, abs=0.1)
+    err_on = np.degrees(np.abs(_wrap(on.steps_heading)))
+    err_off = np.degrees(np.abs(_wrap(off.steps_heading)))
+    assert err_on.max() < 2.0
+    assert err_off.max() > 5.0
+
+
+def test_disturbed_or_implausible_field_is_not_trusted():
+    rec = _straight_walk_with_bias(0.0, disturbed=True, seconds=40.0)
+    r = quiet(track_handheld, rec, start=Start(), hde=False)
+    assert not r.mag_trusted
+    assert any("not trusted" in n for n in r.notes)
+    # A steady field, but 30 % weaker than the World Magnetic Model's at the start (48.3 µT
+    # synthetic against ~49 µT in Nuremberg, scaled down): not the Earth's field alone.
+    rec = _straight_walk_with_bias(0.0)
+    rec.mag = rec.mag * 0.7
+    r = quiet(track_handheld, rec, start=Start(lat_lon_deg=(49.46, 11.11)), date=2023.7,
+              hde=False)
+    assert not r.mag_trusted
+
+
+def test_trusted_magnetometer_keeps_hde_from_inventing_a_drift():
+    # Legs turning by 95° each (not a rectilinear building) and no gyro bias: a free HDE
+    # finds the drift of 5° per 8-s leg that makes them perpendicular (what it did on the
+    # Microsoft trace 5dd9e7aa); with a clean magnetometer that says there is no drift it may
+    # only move within the magnetometer's uncertainty.
+    legs = tuple((8.0, 95.0 * k) for k in range(8))
+    rec, _, _ = synthetic_walk(legs=legs, seed=6)
+    free = quiet(track_handheld, rec, start=Start(), mag_trust=False, min_on_grid=0.0)
+    held = quiet(track_handheld, rec, start=Start(), min_on_grid=0.0)
+    assert held.mag_trusted
+    assert abs(free.hde_drift_deg_s) > 0.3
+    assert abs(held.hde_drift_deg_s) < 0.1
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

@@ -11,10 +11,12 @@
    about several axes or is shaken sideways (a fast one-axis swing while the phone bounces
    up and down is the hand moving with the gait) — and only in bouts of at least ``min_run``
    steps each within ``max_interval`` of the next: Rust ``strapdown_core::pdr::steps``;
-4. step length (:func:`step_lengths`): proportional to each step's frequency with the
-   walker's own walk ratio, found from the walk's median cadence and a preferred walking
-   speed (``"preferred-speed"``, default), or the fixed walk ratio (Sekiya & Nagasaki 1998),
-   or Weinberg ``K·(a_max − a_min)^¼``; optionally calibrated by
+4. step length (:func:`step_lengths`): proportional to each step's frequency (its deviation
+   from the walk's median weighted by how much of it can be gait rather than peak-timing
+   jitter, :func:`frequency_weight`) with the walker's own walk ratio, found from the walk's
+   median cadence and a preferred walking speed (``"preferred-speed"``, default), or the
+   fixed walk ratio (Sekiya & Nagasaki 1998), or Weinberg ``K·(a_max − a_min)^¼``;
+   optionally calibrated by
    :func:`calibrate_step_length` on a walk of known length; steps taken while the barometric
    height changes are stairs steps with a short horizontal length (``stairs_step_m``);
 5. heading: where the phone points (the azimuth of its y axis, which a roll of the phone in the
@@ -23,7 +25,9 @@
    while walking), referenced to true north by the circular mean over the walk of magnetometer
    heading minus gyro heading — each sample weighted by how close its field's strength and dip
    are to the World Magnetic Model's — plus the declination at the start
-   (:mod:`strapdown.geomag`, or given);
+   (:mod:`strapdown.geomag`, or given); where the magnetometer is steady and plausible
+   (``mag_trust``) the gyro's drift it measures is removed on any walk and bounds the drift
+   that step 6 may add;
 6. heuristic drift elimination: the building's dominant direction found from the walk's own
    straight stretches, each straight stretch snapped to the nearest of the four axes when
    within ``snap_tol_deg``, the correction interpolated between them (Rust
@@ -53,8 +57,8 @@ from .recording import Recording
 from .rotations import quat_rotate
 
 __all__ = ["HandheldResult", "PdrSettings", "PdrWarning", "Start", "calibrate_step_length",
-           "checkpoint_errors", "detect_steps", "handheld_trajectory", "plot_handheld",
-           "step_lengths", "track_handheld"]
+           "checkpoint_errors", "detect_steps", "frequency_weight", "handheld_trajectory",
+           "plot_handheld", "step_lengths", "track_handheld"]
 
 G = 9.80665
 
@@ -73,6 +77,18 @@ class PdrSettings:
     is dropped when fewer than this fraction of the straight steps lie on the building's axes
     (0.75: measured 0.87–1.0 on the rectilinear walks, 0.50–0.61 where the walk has diagonal
     legs or the building is not rectilinear).
+
+    ``mag_trust``: judge the magnetometer per walk. It is trusted for heading when its heading
+    stays within ``mag_trust_deg`` (robust SD) of the gyro's after a steady drift, and (with a
+    World Magnetic Model at the start) its median strength is within ``mag_norm_tol`` of the
+    model's (measured: Microsoft 3.0–7.4°, no model; IPIN 9.0–14.1° at 63–76 % of the
+    model's strength). A trusted magnetometer's drift is used on walks of any length and
+    bounds HDE's drift search to ``hde_trust_sigmas`` of its standard deviation. The drift's
+    standard error counts samples as independent every ``mag_corr_s`` (a disturbance is a
+    place), and is combined with a prior of ``drift_prior_deg_s`` on a calibrated gyro's
+    residual bias. ``gait_cv``: the gait's own step-time variability (2–3 % in healthy
+    adults, Hausdorff 2005) against which the measured spread of the step frequencies is
+    judged (:func:`frequency_weight`); None takes every step's frequency at face value.
 
     ``pointing``: where the phone points, ``"y"`` (default) the azimuth of its y axis (falling
     back to the screen normal only when y is nearly vertical), ``"y-z"`` the horizontal part
@@ -174,7 +190,11 @@ class HandheldResult:
     m, heading rad, stairs flag; ``declination_deg`` used, ``heading_offset_deg`` phone →
     walking direction, ``dominant_deg`` the building's axis, ``floor_height`` m,
     ``notes`` what was assumed or repaired, ``quat_wxyz`` (N, 4) our 6-D orientation
-    (sensor → a level frame whose yaw is the gyroscope's, before the heading reference)."""
+    (sensor → a level frame whose yaw is the gyroscope's, before the heading reference);
+    ``mag_trusted`` whether the magnetometer's heading was trusted (steady and plausible),
+    ``mag_drift_deg_s`` the gyro's yaw drift °/s (counter-clockwise positive) removed with
+    the magnetometer, ``hde_drift_deg_s`` the further drift °/s removed by drift
+    elimination."""
 
     t: np.ndarray
     pos: np.ndarray
@@ -194,6 +214,9 @@ class HandheldResult:
     floor_changes: list[dict] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     quat_wxyz: np.ndarray | None = None
+    mag_trusted: bool = False
+    mag_drift_deg_s: float = 0.0
+    hde_drift_deg_s: float = 0.0
 
     @property
     def distance(self) -> float:
@@ -679,7 +702,8 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
         for a, b in zip(steps[:-1], steps[1:], strict=True):
             if t[b] - t[a] <= s.max_interval:
                 walking[a:b] = True
-    drift_fitted = False
+    drift_fitted = mag_trusted = False
+    mag_drift = hde_drift = 0.0
     # HDE's own drift search: free over ±max_hde_drift_deg_s unless a trusted magnetometer
     # has measured the drift (then only within its uncertainty).
     hde_drift_lim = math.radians(s.max_hde_drift_deg_s)
@@ -706,14 +730,17 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
                          + (f"{mf.norm_ratio:.0%} of the model's" if math.isfinite(
                              mf.norm_ratio) else "without a model"))
         drift_fitted = drift_fitted or (mag_trusted and s.mag_drift_fit)
+        if drift_fitted:
+            mag_drift = mf.drift
         if mf.drift and drift_fitted:
-            notes.append(f"gyro yaw drift {math.degrees(mf.drift):+.3f}°/s "
+            notes.append(f"gyro yaw drift {-math.degrees(mf.drift):+.3f}°/s "
                          f"(±{math.degrees(mf.drift_sigma):.3f}) removed (magnetometer over "
                          "the walk)")
         if not np.isfinite(ref).all():
             _warn(notes, f"{src}: {mf.why}; heading is relative to the start (0 = east)")
             ref = np.full(n, -fwd[i0])
             drift_fitted = mag_trusted = False
+            mag_drift = 0.0
         elif mag_trusted:
             hde_drift_lim = s.hde_trust_sigmas * mf.drift_sigma
         else:
@@ -795,11 +822,14 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
         notes.append("no drift elimination: fewer than 5 straight steps")
     elif use_hde:
         # The building's axes and a steady gyro drift together: the drift rate that puts the
-        # straight steps best on a grid (searched over ±max_hde_drift_deg_s).
+        # straight steps best on a grid, searched over ±max_hde_drift_deg_s, or only within
+        # the uncertainty of the drift a trusted magnetometer has measured (a grid the walk
+        # does not follow exactly must not bend a heading the magnetometer confirms).
         ts_ = t[steps] - t[steps[0]]
         rates = np.linspace(-hde_drift_lim, hde_drift_lim, 201)
         z = np.exp(1j * s.hde_directions * (H[None, :] - rates[:, None] * ts_[None, :]))
         rate = float(rates[np.argmax(np.abs(z @ gw))])
+        hde_drift = rate
         Hd = _wrap(H - rate * ts_)
         dom = float(_core.pdr_dominant_direction(np.ascontiguousarray(Hd),
                                                     np.ascontiguousarray(gw, dtype=np.float64),
@@ -815,6 +845,7 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
             notes.append(f"drift elimination dropped: only {frac:.0%} of the straight steps "
                          f"lie on the building's axes (grid strength {grid:.2f})")
             dom = float("nan")
+            hde_drift = 0.0
         else:
             H = np.asarray(Hc)
 
@@ -831,7 +862,9 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
         steps_t=t[steps], steps_length=L, steps_heading=H, steps_stairs=stairs, start=st,
         declination_deg=float(declination_deg), heading_offset_deg=math.degrees(offset),
         dominant_deg=math.degrees(dom) if math.isfinite(dom) else float("nan"),
-        floor_height=fh, floor_changes=changes, notes=notes, quat_wxyz=q)
+        floor_height=fh, floor_changes=changes, notes=notes, quat_wxyz=q,
+        mag_trusted=mag_trusted, mag_drift_deg_s=-math.degrees(mag_drift),
+        hde_drift_deg_s=math.degrees(hde_drift))
 
 
 def handheld_trajectory(rec: Recording, start: Start | dict | None = None, *,
