@@ -115,7 +115,9 @@ class FootSettings:
     the field's norm deviates by more than ``mag_norm_tol`` (fraction) or its dip by more than
     ``mag_dip_tol`` rad from the initial rest. ``hde``: heuristic drift elimination with
     ``hde_sigma`` rad for strides (≥ ``hde_min_stride`` m) within ``hde_window`` rad of a
-    building axis (``hde_axis`` rad from east; None takes the first long stride).
+    building axis (``hde_axis`` rad from east; None takes the first long stride) and, with
+    ``hde_straight``, continue the previous stride's direction (a straight stretch: a turn
+    passing an axis is not snapped; PyShoe with HDE 0.057 → 0.049 m).
     ``level_sigma`` m (0 = off), ``level_window`` m, ``level_slope``: the vertical channel's
     level-floor aid — a stance within ``level_window`` of the previous stance's height, or
     within ``level_slope`` × the horizontal distance from it (a floor or a ramp: fast strides
@@ -164,6 +166,7 @@ class FootSettings:
     hde_window: float = math.radians(10.0)
     hde_axis: float | None = None
     hde_min_stride: float = 0.4
+    hde_straight: bool = True
     level_sigma: float = 0.01
     level_window: float = 0.05
     level_slope: float = 0.1
@@ -185,6 +188,7 @@ class FootSettings:
                                for f in dataclasses.fields(self) if f.name not in skip}
         d["g"] = g
         d["use_zaru"] = float(self.use_zaru)
+        d["hde_straight"] = float(self.hde_straight)
         if not (self.use_mag and has_mag):
             d["mag_sigma"] = 0.0
         if not self.hde:

@@ -66,7 +66,7 @@ fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
     })
 }
 
-const INS_KEYS: [&str; 29] = [
+const INS_KEYS: [&str; 30] = [
     "g",
     "acc_noise",
     "gyr_noise",
@@ -96,6 +96,7 @@ const INS_KEYS: [&str; 29] = [
     "max_gap_s",
     "max_unaided_s",
     "acc_impact_noise",
+    "hde_straight",
 ];
 
 fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
@@ -130,6 +131,7 @@ fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
         max_gap_s: v[26],
         max_unaided_s: v[27],
         acc_impact_noise: v[28],
+        hde_straight: v[29] != 0.0,
     })
 }
 

@@ -73,6 +73,9 @@ pub struct FootInsParams {
     pub hde_axis: f64,
     /// HDE: shortest stride used, m.
     pub hde_min_stride: f64,
+    /// HDE: snap only strides that continue the previous stride's direction (within twice
+    /// `hde_window`): a straight stretch, not a turn passing an axis.
+    pub hde_straight: bool,
     /// Level-floor aid: a stance whose height differs from the previous stance's by less than
     /// `level_window` m is pulled to it with `level_sigma` m (off when not positive). Stairs
     /// (0.15–0.2 m per stride) pass untouched.
@@ -116,6 +119,7 @@ impl Default for FootInsParams {
             hde_window: 10.0_f64.to_radians(),
             hde_axis: f64::NAN,
             hde_min_stride: 0.4,
+            hde_straight: true,
             level_sigma: 0.0,
             level_window: 0.05,
             level_slope: 0.1,
@@ -159,6 +163,7 @@ pub struct FootIns {
     heading_done: bool,
     mag_ref: Option<(f64, f64, f64)>,
     last_stance_pos: Option<Vec3>,
+    last_stride_heading: Option<f64>,
     last_stance_level: Option<Vec3>,
     hde_axis: f64,
     gap_pending: bool,
@@ -235,6 +240,7 @@ impl FootIns {
             heading_done: false,
             mag_ref: None,
             last_stance_pos: None,
+            last_stride_heading: None,
             last_stance_level: None,
             hde_axis: params.hde_axis,
             gap_pending: false,
@@ -475,9 +481,16 @@ impl FootIns {
                     let quarter = std::f64::consts::FRAC_PI_2;
                     let rel = psi - self.hde_axis;
                     let d = rel - quarter * (rel / quarter).round();
-                    if d.abs() <= s.hde_window {
+                    // A stride in a turn can pass within the window of an axis: snap only
+                    // on a straight stretch, this stride and the one before it both near
+                    // the same axis direction.
+                    let straight = self
+                        .last_stride_heading
+                        .is_some_and(|h| wrap(psi - h).abs() <= 2.0 * s.hde_window);
+                    if d.abs() <= s.hde_window && (straight || !s.hde_straight) {
                         self.update_direct(&[IT + 2], &[-d], &[s.hde_sigma.powi(2)]);
                     }
+                    self.last_stride_heading = Some(psi);
                 }
             }
             self.last_stance_pos = Some(self.p);
