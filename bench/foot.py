@@ -45,6 +45,7 @@ DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CONFIGS = {
     "foot, adaptive detector (default)": dict(mode="foot"),
     "foot, causal (smooth=False)": dict(mode="foot", smooth=False),
+    "foot + HDE (hde=True)": dict(mode="foot", hde=True),
     "foot, SHOE fixed γ=3e5": dict(mode="foot", detector=nv.DetectorSettings(
         method="shoe", gamma_lo=3e5)),
     "strapdown eq 3.1-3.5": dict(mode="strapdown"),
