@@ -190,6 +190,33 @@ def test_large_outputs_on_hugepage_memory_equal_small_chunks_and_outlive_their_s
     assert np.allclose(np.linalg.norm(q, axis=1), 1.0)
 
 
+def test_gyro_scale_factor_error_is_learnt_from_rotation_6d_and_9d():
+    # 1 % too sensitive on one axis, rotating at 100 °/s about it for 60 s: the state is
+    # -1/1.01 + 1 ≈ -0.0099. 6-D about x (inclination observes it), 9-D about z (heading does).
+    dt, n = 0.01, 6000
+    for axis, dof in ((0, 6), (2, 9)):
+        rates = np.zeros((n, 3))
+        rates[300:, axis] = np.radians(100.0)
+        truth, gyr, acc, mag = simulate(rates, dt, Rotation.identity(), noise=1.0)
+        scale = np.ones(3)
+        scale[axis] = 1.01
+        gyr = gyr * scale
+        m = mag if dof == 9 else None
+        f = so.Mekf(rate=100.0)
+        q = f.run(gyr, acc, m, rate=100.0)
+        want = 1 / 1.01 - 1
+        # Heading information comes slowly (one 6° observation per 9 s): looser in 9-D.
+        assert abs(f.gyro_scale[axis] - want) < (0.0015 if dof == 6 else 0.003), f.gyro_scale
+        assert np.all(np.abs(np.delete(f.gyro_scale, axis)) < 1e-3), (dof, f.gyro_scale)
+        plain = sd.estimate_orientation(gyr, acc, m, rate=100.0, gyro_scale_init=0.0).quat_wxyz
+        e, e0 = (np.sqrt(np.mean(incl_deg(x, truth)[3000:] ** 2)) for x in (q, plain))
+        h, h0 = (np.sqrt(np.mean(heading_deg(x, truth)[3000:] ** 2)) for x in (q, plain))
+        if dof == 6:
+            assert e < 0.5 and e < e0 / 3, (e, e0)
+        else:
+            assert h < h0 / 2 and e < 0.3, (h, h0, e)
+
+
 def test_q_and_minus_q_give_the_same_rotations():
     truth, gyr, acc, mag = _sim_motion(seed=5)
     q0 = truth[0]

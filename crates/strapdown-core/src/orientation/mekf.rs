@@ -828,20 +828,17 @@ impl Mekf {
             self.pending_udt = [0.0; 3];
             self.since_inconsistent += t;
             // Parameters held as consider states by the attitude measurements: the bias
-            // during fast rotation, the scale factor under sustained acceleration, both for a
-            // window after an inconsistent innovation.
-            let mut hold = if self.since_inconsistent < pr.tau_acc {
-                HOLD_SCALE | HOLD_BIAS
-            } else {
-                let mut h = 0;
-                if self.rate2_lp > pr.bias_freeze_gyr * pr.bias_freeze_gyr {
-                    h |= HOLD_BIAS;
-                }
-                if self.acc_level2 > pr.scale_acc_max * pr.scale_acc_max {
-                    h |= HOLD_SCALE;
-                }
-                h
-            };
+            // during fast rotation and for a window after an inconsistent innovation, the scale
+            // factor under sustained acceleration.
+            let mut hold = 0;
+            if self.since_inconsistent < pr.tau_acc
+                || self.rate2_lp > pr.bias_freeze_gyr * pr.bias_freeze_gyr
+            {
+                hold |= HOLD_BIAS;
+            }
+            if self.acc_level2 > pr.scale_acc_max * pr.scale_acc_max {
+                hold |= HOLD_SCALE;
+            }
             if rest {
                 // One independent bias observation per rest_tau: the variance per update is
                 // scaled by rest_tau/t so that the information per second is rate-independent.
@@ -874,7 +871,7 @@ impl Mekf {
                     if e * e > 9.0 * s2 {
                         self.p[i][i] += e * e - s2;
                         self.since_inconsistent = 0.0;
-                        hold = HOLD_SCALE | HOLD_BIAS;
+                        hold |= HOLD_BIAS;
                     }
                 }
                 self.scalar_update(&mut dx, 0, uy, rv, hold);
