@@ -8,8 +8,11 @@ pooled 75th percentile over all walks. Microsoft: error at each later waypoint a
 
 Methods (one configuration for every walk):
 - ``ours``: ``strapdown.pdr.track_handheld`` with default settings; ``ours-no-HDE`` the same
-  without heuristic drift elimination (ablation); ``ours-phone-ori`` the same pipeline on the
-  phone's own orientation (Android rotation vector) instead of our filter (comparison);
+  without heuristic drift elimination (ablation); ``ours-mag-untrust`` with the magnetometer
+  never trusted for heading (``mag_trust=False``, ablation); ``ours-raw-freq`` with every
+  step's frequency taken at face value (``gait_cv=None``, ablation); ``ours-phone-ori`` the
+  same pipeline on the phone's own orientation (Android rotation vector) instead of our filter
+  (comparison);
 - ``baseline``: peaks of the 3 Hz low-passed acceleration norm (≥ 0.3 s apart, above g + 0.5),
   Weinberg length K = 0.47, heading from Madgwick 9-D (gyro + magnetometer), walking direction
   = phone direction (y axis), floors by rounding the barometric height to the textbook
@@ -27,7 +30,10 @@ Methods (one configuration for every walk):
 After the table, a per-trace decomposition of the Microsoft errors (ours and baseline): as
 is; with each leg's length taken from the waypoints (what remains is heading error); with
 each leg's direction taken from the waypoints (what remains is step-length error); with the
-one best scale for the trace (the most any per-user calibration could give).
+one best scale for the trace (the most any per-user calibration could give). Then the
+"heading only" error of several heading sources on our own steps and step lengths (only the
+heading differs): ours, Madgwick 9-D (the baseline's), mekf 9-D, the phone's rotation vector,
+and our 6-D attitude with a constant magnetometer reference and no drift elimination.
 
 Run: ``python bench/handheld.py`` (prints a table; exit 1 if a method fails on a walk).
 """
@@ -147,6 +153,45 @@ def decompose(rec, xy: np.ndarray) -> dict[str, np.ndarray]:
             "length only": _rot_errors(length, ref), "best scale": scaled}
 
 
+def _azimuth_y(q: np.ndarray) -> np.ndarray:
+    ey = quat_rotate(q, np.tile([0.0, 1.0, 0.0], (len(q), 1)))
+    return np.unwrap(np.arctan2(ey[:, 1], ey[:, 0]))
+
+
+def heading_sources(rec, r) -> dict[str, np.ndarray]:
+    """Positions (N, 2) with our steps and step lengths (``r``, a ``HandheldResult``) but each
+    step's heading from another source (the y axis's azimuth averaged over the step's
+    interval, as our pipeline does, no drift elimination): the baseline's Madgwick 9-D, the
+    mekf 9-D (gated magnetometer), the phone's rotation vector, and our 6-D attitude with a
+    constant magnetometer reference and no HDE. Only the heading differs between them, so
+    their "heading only" errors compare the heading sources alone."""
+    t = rec.t
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        src = {"Madgwick 9-D": _azimuth_y(sd.estimate_orientation(rec, method="madgwick")
+                                          .quat_wxyz),
+               "mekf 9-D": _azimuth_y(sd.estimate_orientation(rec, method="mekf").quat_wxyz),
+               "phone": _azimuth_y(rec.truth.extra["phone_quat_wxyz"]),
+               "ours 6-D, no HDE": _azimuth_y(r.quat_wxyz)}
+    i0 = int(np.searchsorted(t, r.start.t)) if r.start.t is not None else 0
+    w = int(1.5 * rec.rate)
+    out = {"ours": r.pos[:, :2]}
+    for name, psi in src.items():
+        h, prev = [], i0
+        for p in r.steps_index:
+            a = max(prev, p - w)
+            h.append(np.angle(np.mean(np.exp(1j * psi[a:p + 1]))))
+            prev = p
+        h = np.asarray(h)
+        xy0 = np.asarray(r.start.pos, dtype=np.float64)[:2]
+        L = r.steps_length
+        xy = np.vstack([xy0, xy0 + np.cumsum(np.column_stack([L * np.cos(h), L * np.sin(h)]),
+                                             axis=0)])
+        ts = np.concatenate([[t[i0]], t[r.steps_index]])
+        out[name] = np.column_stack([np.interp(t, ts, xy[:, 0]), np.interp(t, ts, xy[:, 1])])
+    return out
+
+
 def _known_length(rec) -> tuple[object, float]:
     """The stretch from the first to the last waypoint and the polyline length through the
     waypoints (m): a walk of known length for ``calibrate_step_length``."""
@@ -174,8 +219,8 @@ def main() -> int:
     if not any(f for _, f in sets):
         print(f"no data under {DATA}")
         return 2
-    methods = ["ours", "ours-no-HDE", "ours-phone-ori", "ours-mekf", "baseline",
-               "baseline-phone", "strapdown", "calib-LOO"]
+    methods = ["ours", "ours-no-HDE", "ours-mag-untrust", "ours-raw-freq", "ours-phone-ori",
+               "ours-mekf", "baseline", "baseline-phone", "strapdown", "calib-LOO"]
     pooled = {(k, m): [] for k, _ in sets for m in methods}
     drift = {10: [], 30: []}
     failed = 0
@@ -187,6 +232,7 @@ def main() -> int:
     loo = dict(zip(dict(sets)["ms"], loo_scales(ms_recs) if len(ms_recs) > 1 else [],
                    strict=False))
     decomp = []
+    heads: list[dict[str, np.ndarray]] = []
     print(f"{'walk':44s} {'dur s':>6s} " + " ".join(f"{m:>14s}" for m in methods)
           + "   (75th percentile, m)")
     for kind, files in sets:
@@ -207,6 +253,8 @@ def main() -> int:
                         if kind == "ms":
                             decomp.append((f.name, decompose(rec, r.pos[:, :2]),
                                            decompose(rec, baseline(rec))))
+                            heads.append({k: decompose(rec, xy)["heading only"]
+                                          for k, xy in heading_sources(rec, r).items()})
                         cp = rec.truth.checkpoints
                         if cp.floor is not None and len(set(cp.floor.tolist())) > 1:
                             idx = np.clip(np.searchsorted(rec.t, cp.t), 0, len(rec) - 1)
@@ -216,6 +264,13 @@ def main() -> int:
                         with warnings.catch_warnings():
                             warnings.simplefilter("ignore")
                             r = track_handheld(rec, hde=False)
+                        e = errors(rec, r.pos, r.floor, kind)
+                    elif m in ("ours-mag-untrust", "ours-raw-freq"):
+                        kw = ({"mag_trust": False} if m == "ours-mag-untrust"
+                              else {"gait_cv": None})
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            r = track_handheld(rec, **kw)
                         e = errors(rec, r.pos, r.floor, kind)
                     elif m == "ours-phone-ori":
                         with warnings.catch_warnings():
@@ -291,6 +346,12 @@ def main() -> int:
             f"{np.percentile(np.concatenate([o[p] for _, o, _ in decomp]), 75):6.2f}/"
             f"{np.percentile(np.concatenate([b[p] for _, _, b in decomp]), 75):<7.2f}"
             for p in parts))
+        print()
+        print("Heading sources on our steps and step lengths (heading only, 75th percentile, m; "
+              "per trace, then pooled)")
+        for k in heads[0]:
+            print(f"{k:30s} " + " ".join(f"{np.percentile(h[k], 75):6.2f}" for h in heads)
+                  + f"   pooled {np.percentile(np.concatenate([h[k] for h in heads]), 75):.2f}")
         print("calib-LOO step scales: " + ", ".join(f"{k.name[:8]} {v:.2f}"
                                                      for k, v in loo.items()))
     d = sum(a for a, _ in times)
