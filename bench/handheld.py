@@ -233,7 +233,7 @@ def main() -> int:
                    strict=False))
     decomp = []
     heads: list[dict[str, np.ndarray]] = []
-    print(f"{'walk':44s} {'dur s':>6s} " + " ".join(f"{m:>14s}" for m in methods)
+    print(f"{'walk':44s} {'dur s':>6s} " + " ".join(f"{m:>16s}" for m in methods)
           + "   (75th percentile, m)")
     for kind, files in sets:
         for f in files:
@@ -315,7 +315,7 @@ def main() -> int:
                     row[m] = "FAIL"
                     print(f"  {m} on {f.name}: {type(ex).__name__}: {ex}", file=sys.stderr)
             print(f"{f.name[:44]:44s} {rec.duration:6.0f} "
-                  + " ".join(f"{row[m]:>14s}" for m in methods))
+                  + " ".join(f"{row[m]:>16s}" for m in methods))
     print()
     print("pooled 75th percentile")
     for kind, _ in sets:
@@ -325,7 +325,7 @@ def main() -> int:
             cells.append(f"{np.percentile(np.concatenate(es), 75):.2f}" if es else "n/a")
         name = {"ipin": "IPIN (15 m per floor wrong)",
                 "ms": "Microsoft (rotation about 1st)"}[kind]
-        print(f"{name:44s} {'':6s} " + " ".join(f"{c:>14s}" for c in cells))
+        print(f"{name:44s} {'':6s} " + " ".join(f"{c:>16s}" for c in cells))
     for name, ok, n in floors_ok:
         print(f"floors right on {name}: {ok}/{n}")
     if drift[10]:
