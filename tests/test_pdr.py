@@ -255,6 +255,12 @@ def test_bad_settings_and_recordings():
         pdr.PdrSettings(step_model="magic")
     with pytest.raises(ValueError, match="weinberg_k"):
         pdr.PdrSettings(weinberg_k=-1)
+    with pytest.raises(ValueError, match="mag_trust_deg"):
+        pdr.PdrSettings(mag_trust_deg=0)
+    with pytest.raises(ValueError, match="gait_cv"):
+        pdr.PdrSettings(gait_cv=float("nan"))
+    with pytest.raises(ValueError, match="hde_trust_sigmas"):
+        pdr.PdrSettings(hde_trust_sigmas=-1)
     t = np.arange(5) * 0.01
     rec = sd.Recording(t=t, gyr=np.zeros((5, 3)), acc=np.zeros((5, 3)))
     with pytest.raises(ValueError, match="at least 10"):

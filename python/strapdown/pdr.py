@@ -152,6 +152,15 @@ class PdrSettings:
         if not (isinstance(self.freq_window, int) and self.freq_window >= 1):
             raise ValueError(f"PdrSettings.freq_window must be a positive number of steps, got "
                              f"{self.freq_window!r}")
+        if not (isinstance(self.hde_trust_sigmas, (int, float))
+                and math.isfinite(self.hde_trust_sigmas) and self.hde_trust_sigmas >= 0):
+            raise ValueError(f"PdrSettings.hde_trust_sigmas must be a number >= 0, got "
+                             f"{self.hde_trust_sigmas!r}")
+        if self.gait_cv is not None and not (isinstance(self.gait_cv, (int, float))
+                                             and math.isfinite(self.gait_cv)
+                                             and self.gait_cv > 0):
+            raise ValueError(f"PdrSettings.gait_cv must be a positive fraction or None, got "
+                             f"{self.gait_cv!r}")
         if self.hde not in (True, False, "auto"):
             raise ValueError(f"PdrSettings.hde must be True, False or 'auto', got {self.hde!r}")
         if self.step_model not in ("weinberg", "walk-ratio", "preferred-speed"):
@@ -161,7 +170,8 @@ class PdrSettings:
         for name in ("lowpass_hz", "step_threshold", "min_interval", "max_interval",
                      "max_rotation_rate", "weinberg_k", "walk_ratio_m_per_spm", "step_scale",
                      "preferred_speed", "swing_max_hv", "swing_axis_frac",
-                     "stairs_step_m"):
+                     "stairs_step_m", "mag_trust_deg", "mag_norm_tol", "mag_corr_s",
+                     "drift_prior_deg_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"PdrSettings.{name} must be a positive number, got {v!r}")
@@ -524,8 +534,11 @@ def _mag_reference(t: np.ndarray, q: np.ndarray, mag: np.ndarray, use: np.ndarra
     res = _wrap(r - c1 - slope * x)
     sel = w > 0
     scatter = 1.4826 * _weighted_median(np.abs(res[sel]), w[sel])
-    fs = (np.count_nonzero(ok) - 1) / max(float(np.ptp(t[ok])), 1e-9)
-    n_eff = max((w.sum() ** 2 / np.sum(w * w)) / (fs * s.mag_corr_s), 1.0)
+    n_ok, span_ok = int(np.count_nonzero(ok)), float(np.ptp(t[ok]))
+    n_eff = 1.0
+    if n_ok >= 3 and span_ok > 0:
+        fs = (n_ok - 1) / span_ok
+        n_eff = max(float(w.sum() ** 2 / np.sum(w * w)) / (fs * s.mag_corr_s), 1.0)
     var_x = float(np.sum(w * x * x) / w.sum())
     sig_m = scatter / math.sqrt(n_eff * var_x) if var_x > 0 else math.inf
     sig_p = math.radians(s.drift_prior_deg_s)
