@@ -670,6 +670,44 @@ mod tests {
     }
 
     #[test]
+    fn hde_snaps_a_straight_stretch_but_not_a_turn_passing_an_axis() {
+        let p = FootInsParams {
+            hde_sigma: 2.0_f64.to_radians(),
+            hde_axis: 0.0,
+            ..FootInsParams::default()
+        };
+        let stride = |ins: &mut FootIns, heading_deg: f64| {
+            let (s, c) = heading_deg.to_radians().sin_cos();
+            ins.p = [ins.p[0] + 1.2 * c, ins.p[1] + 1.2 * s, 0.0];
+            let before = ins.yaw();
+            ins.heading_aids(None);
+            (ins.yaw() - before).to_degrees()
+        };
+        let mut ins = FootIns::new(p, [0.0; 3], quat::IDENTITY);
+        ins.cov[IT + 2][IT + 2] = 0.1;
+        ins.heading_aids(None); // the first stance: no stride yet
+        stride(&mut ins, 3.0); // no previous stride: not known to be straight
+        let d = stride(&mut ins, 4.0); // continues it, 4° off the axis: snapped back
+        assert!(d < -1.0, "{d}");
+        // A U-turn: 90° then a stride 5° off the opposite axis direction, 85° from the last.
+        stride(&mut ins, 90.0);
+        let d = stride(&mut ins, 175.0);
+        assert!(d.abs() < 1e-9, "a turn stride was snapped by {d}°");
+        let loose = FootInsParams {
+            hde_straight: false,
+            ..p
+        };
+        let mut ins = FootIns::new(loose, [0.0; 3], quat::IDENTITY);
+        ins.cov[IT + 2][IT + 2] = 0.1;
+        ins.heading_aids(None);
+        stride(&mut ins, 90.0);
+        assert!(
+            stride(&mut ins, 175.0).abs() > 1.0,
+            "without the rule it is snapped"
+        );
+    }
+
+    #[test]
     fn zupt_pulls_velocity_to_zero() {
         let mut ins = FootIns::new(FootInsParams::default(), [0.0; 3], quat::IDENTITY);
         ins.v = [0.5, -0.3, 0.1];
