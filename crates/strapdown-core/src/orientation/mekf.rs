@@ -8,7 +8,7 @@
 //! `b_true = b + δb`; covariance `P` (9×9). Prediction integrates `ω`; the error dynamics are
 //! `δθ̇ = R(q) diag(g − b) δs − R(q) δb + w_θ`, `δṡ = w_s`, `δḃ = w_b`.
 //!
-//! Measurements, each applied as a linear update of `x` and then folded into `q`, `b`:
+//! Measurements, each applied as a linear update of `x` and then folded into `q`, `s`, `b`:
 //! - inclination from the accelerometer after a first-order low-pass *in the navigation frame*
 //!   (so linear accelerations, which integrate to a bounded velocity, average out), with a
 //!   measurement noise that grows with the recent acceleration level;
