@@ -178,8 +178,10 @@ pub struct Mekf {
     /// Rate of change of `acc_lp` (the Butterworth filter's second state), m/s³.
     acc_lp1: Vec3,
     acc_lp: Vec3,
-    /// Low-passed squared acceleration level |a_nav − g·up|², (m/s²)².
+    /// Squared acceleration level |a_nav − g·up|², (m/s²)², weighted over time as `acc_lp`
+    /// weights the accelerometer (the same Butterworth), and its rate.
     acc_level2: f64,
+    acc_level2_rate: f64,
     /// Squared rotation rate low-passed over `tau_acc`, (rad/s)².
     rate2_lp: f64,
     /// Time since an inclination innovation was inconsistent with the covariance, s.
@@ -306,6 +308,7 @@ impl Mekf {
             acc_lp1: [0.0; 3],
             acc_lp: [0.0; 3],
             acc_level2: 0.0,
+            acc_level2_rate: 0.0,
             rate2_lp: 0.0,
             since_inconsistent: f64::INFINITY,
             n_acc: 0.0,
@@ -789,7 +792,15 @@ impl Mekf {
             };
             self.rate2_lp += kl * (w2 - self.rate2_lp);
             let dyn2 = an[0] * an[0] + an[1] * an[1] + (an[2] - G) * (an[2] - G);
-            self.acc_level2 += kl * (dyn2 - self.acc_level2);
+            // The level is weighted like the window that the inclination measurement averages
+            // (same low-pass): a first-order average would rise at the onset of motion before
+            // the accelerations reach `acc_lp`, and forget them before they leave it.
+            if self.acc_time < tau {
+                self.acc_level2 += kl * (dyn2 - self.acc_level2);
+            } else {
+                self.acc_level2_rate += kw * (dyn2 - self.acc_level2) - kd * self.acc_level2_rate;
+                self.acc_level2 = (self.acc_level2 + dt * self.acc_level2_rate).max(0.0);
+            }
         }
         let t = self.pending_dt;
         let due = t > 0.0 && t >= self.params.update_interval;
