@@ -126,3 +126,22 @@ def test_checkpoints_are_scored_after_a_yaw_about_the_start():
     assert len(ev.checkpoint_errors) == 3 and ev.checkpoint_errors[0] == pytest.approx(0.0)
     # The best yaw about the start puts the straight estimate between the reference points.
     assert ev.final_error < 1.0 and ev.distance == pytest.approx(5 + math.hypot(5, 1))
+
+
+def test_stride_lengths_between_stance_midpoints():
+    # Three stances (samples 0-3, 10-13, 20-25; midpoints 1, 11, 22) and a short shuffle.
+    zv = np.zeros(40, bool)
+    zv[0:4] = zv[10:14] = zv[20:26] = zv[30:34] = True
+    ref = np.zeros((40, 3))
+    ref[4:, 0] = 1.2          # first stride 1.2 m east
+    ref[14:, 1] = 0.9         # second stride 0.9 m north: |(0, 0.9)|
+    ref[26:, 0] += 0.3        # third stride 0.3 m: below min_stride
+    ref[:, 2] = 5.0           # height is not part of a horizontal stride
+    est = 0.95 * ref @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]]).T  # rotated: frame-free
+    est[5:9, 0] += 0.5        # a swing's path does not enter the stride
+    e, r = E.stride_lengths(est, zv, ref)
+    np.testing.assert_allclose(r, [1.2, 0.9])
+    np.testing.assert_allclose(e, [0.95 * 1.2, 0.95 * 0.9])
+    assert len(E.stride_lengths(est, zv, ref, min_stride=0.2)[0]) == 3
+    with pytest.raises(ValueError, match="same samples"):
+        E.stride_lengths(est[:-1], zv, ref)

@@ -40,7 +40,7 @@ from .recording import Recording
 from .trajectory import Trajectory
 
 __all__ = ["ALIGNMENTS", "Alignment", "Evaluation", "EvaluationWarning", "align",
-           "associate", "ate", "evaluate", "pyshoe_armse", "rpe", "umeyama"]
+           "associate", "ate", "evaluate", "pyshoe_armse", "rpe", "stride_lengths", "umeyama"]
 
 ALIGNMENTS = ("none", "start", "start_yaw", "pyshoe", "se3", "sim3", "4dof")
 
@@ -235,6 +235,28 @@ def pyshoe_armse(est: np.ndarray, ref: np.ndarray) -> float:
     a = align(est, ref, "pyshoe").apply(est)
     d = a[:, :2] - (np.asarray(ref)[:, :2])
     return float(np.mean(np.sqrt(np.mean(d**2, axis=1))))
+
+
+def stride_lengths(pos: np.ndarray, zupt: np.ndarray, ref_pos: np.ndarray, *,
+                   min_stride: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal stride lengths (m) of an estimate and of a dense reference, between the
+    midpoints of consecutive stances (``zupt`` runs), where the reference stride is at least
+    ``min_stride`` m. Both are frame-free (no alignment needed) and, at mid-stance, free of
+    the lever arm between the IMU and a reference marker on the same foot. ``pos`` and
+    ``ref_pos``: (N, ≥2) m at the same samples; ``zupt``: (N,) bool. Returns ``(est, ref)``,
+    each (K,); ``est.sum() / ref.sum()`` is the stride-length ratio."""
+    pos = np.asarray(pos, float)
+    ref_pos = np.asarray(ref_pos, float)
+    zv = np.asarray(zupt, bool)
+    if pos.shape[0] != len(zv) or ref_pos.shape[0] != len(zv):
+        raise ValueError(f"stride_lengths: pos has {pos.shape[0]} rows, ref_pos "
+                         f"{ref_pos.shape[0]}, zupt {len(zv)}; expected the same samples")
+    edges = np.diff(np.r_[0, zv.astype(np.int8), 0])
+    mid = (np.flatnonzero(edges == 1) + np.flatnonzero(edges == -1) - 1) // 2
+    est = np.linalg.norm(np.diff(pos[mid, :2], axis=0), axis=1)
+    ref = np.linalg.norm(np.diff(ref_pos[mid, :2], axis=0), axis=1)
+    ok = np.isfinite(ref) & np.isfinite(est) & (ref >= min_stride)
+    return est[ok], ref[ok]
 
 
 @dataclass
