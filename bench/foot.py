@@ -23,6 +23,17 @@ Protocols (../shared/data/README.md):
     python bench/foot.py            # everything (a few seconds)
     python bench/foot.py --quick    # 5 PyShoe trials, the short x-io walk, 2 gx5 walks
     python bench/foot.py --sensitivity   # the default beside its neighbouring settings
+    python bench/foot.py --strides       # why strides come out short: candidate causes
+
+``--strides`` (PyShoe VICON, 28 trials): the stride-length ratio (estimate / VICON, strides
+between stance midpoints, ``strapdown.evaluation.stride_lengths``) per recording session, and,
+for each candidate cause applied to the input (a time offset or a low-pass between the
+accelerometer and the gyroscope, a clock error, axis scale errors, the integration order, the
+stance trimming), the ratio beside the ARMSE and an internal consistency check that needs no
+reference: each swing is integrated open-loop from the filter's state at the end of a stance
+to the middle of the next one, where the foot is still; the median speed left there
+(``|v_end|``) grows when the sensor model is wrong. A cause that is real should lengthen the
+strides *and* lower that residual.
 """
 
 from __future__ import annotations
@@ -39,6 +50,7 @@ import numpy as np
 import strapdown as sd
 from strapdown import _core
 from strapdown import navigation as nv
+from strapdown.evaluation import stride_lengths
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
@@ -225,12 +237,157 @@ def sensitivity() -> int:
     return 0
 
 
+def _runs(zv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    e = np.diff(np.r_[0, np.asarray(zv, bool).astype(np.int8), 0])
+    return np.flatnonzero(e == 1), np.flatnonzero(e == -1)
+
+
+def swing_residuals(rec, tr, acc_attitude: float = 0.5) -> np.ndarray:
+    """Open-loop integration of each swing from the filter's attitude and zero velocity at the
+    last sample of a stance to the middle of the next stance (the foot is still there).
+    Returns (K, 3): speed left at the end (m/s), and its components along and across the
+    integrated stride (m/s)."""
+    from scipy.spatial.transform import Rotation
+
+    t = np.asarray(rec.t, float)
+    acc = np.asarray(rec.acc, float) - np.asarray(tr.meta["acc_bias"])
+    gyr = np.asarray(rec.gyr, float) - np.asarray(tr.meta["gyr_bias"])
+    g = tr.meta["g"]
+    q = np.asarray(tr.quat_wxyz)
+    a, b = _runs(tr.zupt)
+    mid = (a + b - 1) // 2
+    out = []
+    for i in range(len(a) - 1):
+        k0, k1 = b[i] - 1, mid[i + 1]
+        if k1 - k0 < 20 or t[k1] - t[k0] > 2.5 or not np.isfinite(acc[k0:k1 + 1]).all():
+            continue
+        dt = np.diff(t[k0:k1 + 1])
+        w = gyr[k0 + 1:k1 + 1]
+        r = Rotation.from_quat(q[k0, [1, 2, 3, 0]])
+        steps = Rotation.from_rotvec(w * dt[:, None])
+        rots = []
+        for s_ in steps:
+            rots.append(r)
+            r = r * s_
+        rm = Rotation.concatenate(rots) * Rotation.from_rotvec(acc_attitude * w * dt[:, None])
+        v = np.cumsum((rm.apply(acc[k0 + 1:k1 + 1]) - [0.0, 0.0, g]) * dt[:, None], axis=0)
+        p = np.sum(v * dt[:, None], axis=0)
+        h = np.linalg.norm(p[:2])
+        if h < 0.3:
+            continue
+        u = p[:2] / h
+        out.append((np.linalg.norm(v[-1]), v[-1, :2] @ u, v[-1, :2] @ np.array([-u[1], u[0]])))
+    return np.array(out).reshape(-1, 3)
+
+
+def _shift(x, t, d):
+    """x(t - d): the signal delayed by d s (linear interpolation)."""
+    return np.column_stack([np.interp(t - d, t, x[:, i]) for i in range(x.shape[1])])
+
+
+def _lowpass(x, t, tau):
+    from scipy.signal import lfilter
+
+    a = math.exp(-float(np.median(np.diff(t))) / tau)
+    y, _ = lfilter([1 - a], [1, -a], x, axis=0, zi=a * x[:1])
+    return y
+
+
+STRIDE_CAUSES = {
+    "as recorded (default filter)": (lambda r: r, {}),
+    "acc delayed 5 ms (for a gyro lag)": (lambda r: replace_acc(r, _shift(r.acc, r.t, 0.005)), {}),
+    "acc delayed 10 ms (for a gyro lag)": (lambda r: replace_acc(r, _shift(r.acc, r.t, 0.01)), {}),
+    "acc advanced 5 ms (for an acc lag)": (lambda r: replace_acc(r, _shift(r.acc, r.t, -5e-3)), {}),
+    "acc low-passed 10 ms (gyro low-pass)": (lambda r: replace_acc(r, _lowpass(r.acc, r.t, 0.01)),
+                                          {}),
+    "clock 1 % slow (t x 1.01)": (lambda r: dataclass_replace(r, t=r.t[0] + (r.t - r.t[0])
+                                                              * 1.01), {}),
+    "acc x, y scale 0.97": (lambda r: replace_acc(r, r.acc * [0.97, 0.97, 1.0]), {}),
+    "acc z scale 1.03 (g from the rest)": (lambda r: replace_acc(r, r.acc * [1, 1, 1.03]), {}),
+    "gyro scale 1.02": (lambda r: dataclass_replace(r, gyr=np.asarray(r.gyr) * 1.02), {}),
+    "acc rotated at interval start": (lambda r: r, dict(acc_attitude=0.0)),
+    "acc rotated at interval end": (lambda r: r, dict(acc_attitude=1.0)),
+    "stance not trimmed (trim_s=0)": (lambda r: r, dict(detector=nv.DetectorSettings(
+        trim_s=0.0))),
+    "stance trimmed 30 ms (*)": (lambda r: r, dict(detector=nv.DetectorSettings(trim_s=0.03))),
+}
+
+
+def dataclass_replace(rec, **kw):
+    import dataclasses
+
+    return dataclasses.replace(rec, **{k: np.asarray(v, float) for k, v in kw.items()})
+
+
+def replace_acc(rec, acc):
+    return dataclass_replace(rec, acc=acc)
+
+
+def strides() -> int:
+    """Stride-length ratio per session and the candidate causes of short strides (PyShoe)."""
+    shoe = sorted((DATA / "pyshoe_vicon").glob("*.mat"))
+    if not shoe:
+        print(f"datasets not found under {DATA}", file=sys.stderr)
+        return 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        recs = {p: sd.load(p) for p in shoe}
+    print(f"Stride length on PyShoe VICON ({len(shoe)} trials), {time.strftime('%Y-%m-%d')}\n")
+    sessions: dict[str, list] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for p, rec in recs.items():
+            tr = sd.track(rec)
+            e, r = stride_lengths(tr.pos, tr.zupt, rec.truth.pos)
+            a, b = _runs(tr.zupt)
+            swing = np.median((a[1:] - b[:-1]) * np.median(np.diff(rec.t))) if len(a) > 1 else 0
+            peak = np.percentile(np.linalg.norm(rec.acc, axis=1), 99.5) / 9.81
+            sessions.setdefault(p.name[:10], []).append((e, r, swing, peak))
+    print(f"{'session':<12}{'trials':>7}{'strides':>8}{'ratio':>8}{'swing s':>9}"
+          f"{'|f| p99.5 g':>12}")
+    for day, rows in sessions.items():
+        e = np.concatenate([x[0] for x in rows])
+        r = np.concatenate([x[1] for x in rows])
+        print(f"{day:<12}{len(rows):>7}{len(r):>8}{e.sum() / max(r.sum(), 1e-9):>8.4f}"
+              f"{np.mean([x[2] for x in rows]):>9.2f}{np.mean([x[3] for x in rows]):>12.1f}")
+    print()
+    hdr = (f"{'candidate cause (applied to the input)':<40}{'ratio':>8}{'ARMSE':>8}"
+           f"{'|v_end| med':>12}{'fwd':>8}{'lat':>8}")
+    print(hdr + "\n" + "-" * len(hdr))
+    for i, (name, (fn, kw)) in enumerate(STRIDE_CAUSES.items()):
+        progress(i + 1, len(STRIDE_CAUSES), name)
+        es, rs, ar, res = [], [], [], []
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for rec in recs.values():
+                rr = fn(rec)
+                tr = sd.track(rr, **kw)
+                e, r = stride_lengths(tr.pos, tr.zupt, rec.truth.pos)
+                es.append(e)
+                rs.append(r)
+                ar.append(sd.evaluate(tr, rec, align="pyshoe").armse_2d)
+                res.append(swing_residuals(rr, tr, kw.get("acc_attitude", 0.5)))
+        print("\r" + " " * 80 + "\r", end="", file=sys.stderr, flush=True)
+        v = np.vstack(res)
+        print(f"{name:<40}{np.concatenate(es).sum() / np.concatenate(rs).sum():>8.4f}"
+              f"{np.mean(ar):>8.4f}{np.median(v[:, 0]):>12.4f}{v[:, 1].mean():>+8.3f}"
+              f"{v[:, 2].mean():>+8.3f}", flush=True)
+    print("\n(*) the open-loop swing starts where the stance ends, so trimming changes what "
+          "|v_end| measures: not comparable. fwd / lat: mean residual along / across the stride, "
+          "m/s.")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a few trials of each dataset")
     ap.add_argument("--sensitivity", action="store_true",
                     help="the default beside its neighbouring settings, one change per row")
+    ap.add_argument("--strides", action="store_true",
+                    help="stride-length ratio per session and candidate causes of short strides")
     args = ap.parse_args()
+    if args.strides:
+        return strides()
     return sensitivity() if args.sensitivity else run(args.quick)
 
 
