@@ -184,6 +184,10 @@ pub struct Mekf {
     acc_level2_rate: f64,
     /// Squared rotation rate low-passed over `tau_acc`, (rad/s)².
     rate2_lp: f64,
+    /// The sensor's tilting rotation over the last `tau_acc`: the horizontal (east, north) part
+    /// of its navigation-frame rotation vector, leaky-integrated with time constant `tau_acc`,
+    /// rad (the scale-factor observability gate).
+    tilt_rot: [f64; 2],
     /// Time since an inclination innovation was inconsistent with the covariance, s.
     since_inconsistent: f64,
     n_acc: f64,
@@ -310,6 +314,7 @@ impl Mekf {
             acc_level2: 0.0,
             acc_level2_rate: 0.0,
             rate2_lp: 0.0,
+            tilt_rot: [0.0; 2],
             since_inconsistent: f64::INFINITY,
             n_acc: 0.0,
             acc_time: 0.0,
@@ -390,6 +395,8 @@ impl Mekf {
                 r.p[j][i] = -self.p[j][i];
             }
         }
+        // The window's rotation traversed backwards is the negated one.
+        r.tilt_rot = [-self.tilt_rot[0], -self.tilt_rot[1]];
         r.gyr_rest_lp = [
             -self.gyr_rest_lp[0],
             -self.gyr_rest_lp[1],
@@ -838,6 +845,11 @@ impl Mekf {
             self.pending_w2dt = 0.0;
             self.pending_udt = [0.0; 3];
             self.since_inconsistent += t;
+            let kv = t / (pr.tau_acc + t);
+            for c in 0..2 {
+                let dv = r[c][0] * ud[0] + r[c][1] * ud[1] + r[c][2] * ud[2];
+                self.tilt_rot[c] += dv - kv * self.tilt_rot[c];
+            }
             // Parameters held as consider states by the attitude measurements: the bias
             // during fast rotation and for a window after an inconsistent innovation, the scale
             // factor under sustained acceleration.
@@ -885,8 +897,26 @@ impl Mekf {
                         hold |= HOLD_BIAS;
                     }
                 }
-                self.scalar_update(&mut dx, 0, uy, rv, hold);
-                self.scalar_update(&mut dx, 1, -ux, rv, hold);
+                // Observability gate. A scale error moves the inclination only through the
+                // sensor's horizontal rotation: over one window by Σ_i δs_i·H_i, H_i the
+                // horizontal part of axis i's rotation. While the sensor turns about the
+                // vertical (walking with a phone: turns, hand sway that averages out) the H_i
+                // cancel — the rotation has no horizontal part — and only the differences of
+                // the scales along the sensor's tilt remain visible, which the centripetal
+                // acceleration of the turn (v·ω across the path, uncompensated here)
+                // imitates: on an IPIN phone walk the scales were fitted to it and drifted to
+                // ±1.5 %. So the inclination updates the scale only while the window's own
+                // tilting rotation |Σ_i H_i| is large enough that the prior scale error
+                // (`scale_init`) would tilt the window by more than its noise. Heading updates
+                // are not gated (in 9-D they observe the rotation about the vertical).
+                let h2 = self.tilt_rot[0] * self.tilt_rot[0] + self.tilt_rot[1] * self.tilt_rot[1];
+                let hold_incl = if h2 * pr.scale_init * pr.scale_init < rw {
+                    hold | HOLD_SCALE
+                } else {
+                    hold
+                };
+                self.scalar_update(&mut dx, 0, uy, rv, hold_incl);
+                self.scalar_update(&mut dx, 1, -ux, rv, hold_incl);
             }
             if let Some((f2, mn)) = mag_meas {
                 // The heading of the levelled field also moves with an inclination error,
