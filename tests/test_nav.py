@@ -18,11 +18,12 @@ needs_data = pytest.mark.skipif(not DATA.is_dir(), reason=f"shared datasets not 
 
 WALK = square_walk()  # 32 strides of 1.2 m round a 9.6 m square, 35 s
 DIST = 32 * 1.2
+WALK_REC = sd.simulate(WALK, "ideal", 200.0, seed=1)
 
 
 @pytest.fixture(scope="module")
 def ideal():
-    return sd.simulate(WALK, "ideal", 200.0, seed=1)
+    return WALK_REC
 
 
 @pytest.fixture(scope="module")
@@ -282,3 +283,50 @@ def test_a_missed_running_stance_is_recovered_from_the_stride_period():
     scores = [sd.evaluate(sd.track(rec, detector=nv.DetectorSettings(recover_gap=g)), rec,
                           align="pyshoe").armse_2d for g in (0.0, 1.6)]
     assert scores[1] < 0.07 < 0.08 < scores[0], scores
+
+
+def test_gyro_ranges_tell_a_rail_from_a_natural_peak():
+    t = np.arange(0, 6, 0.005)
+    # Pitch-rate pulses once a second (Gaussian, σ 40 ms, 12 rad/s peak), clipped at 9 rad/s
+    # on the y axis; x keeps rounded 6 rad/s peaks; z stays below min_rate.
+    pulse = sum(np.exp(-0.5 * ((t - c) / 0.04) ** 2) for c in np.arange(0.5, 6, 1.0))
+    gyr = np.column_stack([6.0 * pulse, np.minimum(12.0 * pulse, 9.0), 2.0 * pulse])
+    np.testing.assert_allclose(nv.gyro_ranges(gyr, t), [0.0, 9.0, 0.0])
+    # A rail met only twice is not enough to call it one; the simulated walk has none.
+    assert not nv.gyro_ranges(gyr[t < 2.0], t[t < 2.0]).any()
+    assert not nv.gyro_ranges(WALK_REC.gyr, WALK_REC.t).any()
+    # Rate at the rail: attitude widened about that axis (Rust test); here the track says so.
+    rec = sd.Recording(t=t, gyr=gyr, acc=np.tile([0.0, 0.0, 9.81], (len(t), 1)))
+    with pytest.warns(nv.NavigationWarning, match="reaches its range on axis y at 516"):
+        tr = sd.track(rec)
+    assert tr.meta["gyr_range"][1] == pytest.approx(9.0)
+    assert not sd.track(rec, gyr_clip_sigma=None).meta["gyr_range"].any()
+
+
+@needs_data
+def test_a_clipped_gyro_no_longer_leaves_a_running_walk_tilted():
+    # foot_gx5 walk 35 (running): the y gyro sits at its 507 °/s rail for up to 150 ms per
+    # swing. Without the clip model the filter's tilt at the (walking) stances after the
+    # running part disagrees with gravity by 10–40° for seconds, and the path spans 5.5 m of
+    # height on a flat floor; with it, by 2–5°, and 2.4 m.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = sd.load(DATA / "foot_gx5" / "raw" / "SensorConnectData_35.csv")
+        runs = {}
+        for sigma in (None, 3.0):
+            tr = sd.track(rec, gyr_clip_sigma=sigma)
+            zv = tr.zupt
+            edges = np.diff(np.r_[0, zv.astype(np.int8), 0])
+            mism = []
+            for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1),
+                            strict=True):
+                if b - a < 30:  # a running stance's mean still holds the shock
+                    continue
+                m = (a + b - 1) // 2
+                f = np.mean(rec.acc[a:b], axis=0)
+                up = sd.rotations.quat_rotate(sd.rotations.quat_conj(tr.quat_wxyz[m]),
+                                              np.array([0.0, 0.0, 1.0]))
+                mism.append(np.degrees(np.arccos(np.clip(up @ f / np.linalg.norm(f), -1, 1))))
+            runs[sigma] = (np.asarray(mism), np.ptp(tr.pos[:, 2]))
+    assert np.percentile(runs[None][0], 90) > 15 and runs[None][1] > 4.5
+    assert np.percentile(runs[3.0][0], 90) < 6 and runs[3.0][1] < 3.0

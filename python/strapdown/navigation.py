@@ -48,7 +48,8 @@ from .rotations import euler_to_quat
 from .trajectory import FLAG_NO_REST, FLAG_UNAIDED, Trajectory
 
 __all__ = ["MODES", "DetectorSettings", "FootSettings", "NavigationWarning",
-           "StrapdownSettings", "detect_zero_velocity", "smooth_swings", "track"]
+           "StrapdownSettings", "detect_zero_velocity", "gyro_ranges", "smooth_swings",
+           "track"]
 
 MODES = ("foot", "strapdown", "handheld")
 G0 = 9.80665
@@ -137,6 +138,9 @@ class FootSettings:
     median rate over that rest (seed eq 3.25), ``"zero"`` at 0 (a factory-calibrated sensor).
     ``g``: None measures it at the initial rest (absorbs the accelerometer's scale error),
     else m/s².
+    ``gyr_clip_sigma``: rad/s, or None (off): find where the gyroscope reaches its measuring
+    range (:func:`gyro_ranges`) and widen the attitude there by ``gyr_clip_sigma · dt`` per
+    clipped sample about that axis (a clipped rate only bounds the true one).
     """
 
     detector: DetectorSettings = field(default_factory=DetectorSettings)
@@ -178,10 +182,11 @@ class FootSettings:
     gyr_bias: str = "zero"
     zero_velocity: np.ndarray | None = None
     smooth: bool = True
+    gyr_clip_sigma: float | None = 3.0
 
     def core_params(self, g: float, has_mag: bool) -> dict[str, float]:
         skip = {"detector", "g", "use_mag", "hde", "init_rest_s", "gyr_bias", "zupt_sigma",
-                "zero_velocity", "smooth",
+                "zero_velocity", "smooth", "gyr_clip_sigma",
                 "zupt_soft"}
         d: dict[str, float] = {f.name: float(getattr(self, f.name) if getattr(self, f.name)
                                              is not None else math.nan)
@@ -193,6 +198,9 @@ class FootSettings:
             d["mag_sigma"] = 0.0
         if not self.hde:
             d["hde_sigma"] = 0.0
+        for ax in "xyz":
+            d[f"gyr_range_{ax}"] = 0.0
+        d["gyr_clip_sigma"] = float(self.gyr_clip_sigma or 0.0)
         return d
 
 
@@ -245,6 +253,49 @@ def _clean_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
                       "or invalid inertial readings; the last good sample is used over them "
                       "and they are flagged", NavigationWarning, stacklevel=3)
     return t, dt, gyr, acc, mag, bad
+
+
+def gyro_ranges(gyr: np.ndarray, t: np.ndarray, *, min_rate: float = 3.0,
+                min_occasions: int = 3, overshoot: float = 0.015) -> np.ndarray:
+    """Measuring range (rad/s) of each gyroscope axis where the recording reaches it, else 0.
+
+    A run of samples within 1 % of an axis's largest ``|ω|`` (≥ ``min_rate`` rad/s) is a
+    clip when the parabola through the three samples either side of it peaks more than
+    ``overshoot`` above that value: the signal was still rising steeply when it met the rail.
+    A natural peak is rounded, and the parabola through its flanks meets its top. The axis is
+    clipped when that happens on at least ``min_occasions`` occasions (more than 0.1 s
+    apart): a rail is met stride after stride (PyShoe's MicroStrain clips at 520–560 °/s,
+    foot_gx5's at 495–507 °/s, for up to 150 ms in running). ``gyr`` (N, 3) rad/s, ``t`` (N,)
+    s.
+    """
+    gyr = np.asarray(gyr, float)
+    t = np.asarray(t, float)
+    out = np.zeros(3)
+    for ax in range(3):
+        x = np.abs(gyr[:, ax])
+        fin = np.isfinite(x)
+        if not fin.any():
+            continue
+        top = float(x[fin].max())
+        if top < min_rate:
+            continue
+        near = fin & (x >= _CLIP_FRACTION * top)
+        edges = np.diff(np.r_[0, near.astype(np.int8), 0])
+        clip_t = []
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            idx = np.r_[a - 3:a, b:b + 3]
+            if idx[0] < 0 or idx[-1] >= len(x) or not np.isfinite(x[idx]).all():
+                continue
+            c2, c1, c0 = np.polyfit(t[idx] - t[a], x[idx], 2)
+            if c2 < 0 and c0 - c1 * c1 / (4 * c2) > (1 + overshoot) * top:
+                clip_t.append(t[a])
+        if 1 + int(np.sum(np.diff(clip_t) > 0.1)) >= min_occasions and clip_t:
+            out[ax] = top
+    return out
+
+
+# As strapdown_core::nav::eskf::CLIP_FRACTION: readings within 1 % of the range are clipped.
+_CLIP_FRACTION = 0.99
 
 
 def _median_dt(dt: np.ndarray) -> float:
@@ -399,10 +450,23 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
                       "motion across them is not integrated and the samples until the next "
                       "zero-velocity update are flagged", NavigationWarning, stacklevel=3)
     sigma = _zupt_sigma(stat, zv, s, det)
+    params = s.core_params(g, use_mag)
+    ranges = gyro_ranges(gyr, t) if s.gyr_clip_sigma else np.zeros(3)
+    for ax, rng in zip("xyz", ranges, strict=True):
+        params[f"gyr_range_{ax}"] = float(rng)
+    if ranges.any():
+        clipped = np.abs(gyr) >= _CLIP_FRACTION * np.where(ranges > 0, ranges, np.inf)
+        k = np.flatnonzero(clipped.any(axis=1))
+        axes = ", ".join(f"{ax} at {math.degrees(r):.0f} °/s ({int(clipped[:, i].sum())} "
+                         "samples)" for i, (ax, r) in enumerate(zip("xyz", ranges,
+                                                                    strict=True)) if r > 0)
+        warnings.warn(f"{src}: the gyroscope reaches its range on axis {axes}, first at "
+                      f"sample {int(k[0])}; the attitude there is taken as uncertain by the "
+                      "range (the rate it misses is unknown)", NavigationWarning, stacklevel=3)
     out = _core.foot_ins(dt, np.ascontiguousarray(gyr), np.ascontiguousarray(acc),
                          None if not use_mag else np.ascontiguousarray(mag), sigma,
                          tuple(float(x) for x in q0), tuple(float(x) for x in bg0), mag_ref,
-                         s.core_params(g, use_mag))
+                         params)
     flags = np.asarray(out["flags"], np.uint8) | flags_extra
     pos = out["pos"]
     if s.smooth:
@@ -411,7 +475,7 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
                       flags=flags, pos_std=out["pos_std"], mode="foot", source=rec.source,
                       meta=dict(settings=s, g=g, gyr_bias=out["gyr_bias"],
                                 acc_bias=out["acc_bias"], yaw_std=out["yaw_std"],
-                                shoe_statistic=stat, initial_rest=rest,
+                                shoe_statistic=stat, initial_rest=rest, gyr_range=ranges,
                                 pos_causal=out["pos"]))
 
 

@@ -66,7 +66,7 @@ fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
     })
 }
 
-const INS_KEYS: [&str; 30] = [
+const INS_KEYS: [&str; 34] = [
     "g",
     "acc_noise",
     "gyr_noise",
@@ -97,6 +97,10 @@ const INS_KEYS: [&str; 30] = [
     "max_unaided_s",
     "acc_impact_noise",
     "hde_straight",
+    "gyr_range_x",
+    "gyr_range_y",
+    "gyr_range_z",
+    "gyr_clip_sigma",
 ];
 
 fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
@@ -132,6 +136,8 @@ fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
         max_unaided_s: v[27],
         acc_impact_noise: v[28],
         hde_straight: v[29] != 0.0,
+        gyr_range: [v[30], v[31], v[32]],
+        gyr_clip_sigma: v[33],
     })
 }
 

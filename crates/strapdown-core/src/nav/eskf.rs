@@ -36,6 +36,8 @@ pub const FLAG_HELD: u8 = 1;
 pub const FLAG_GAP: u8 = 2;
 /// No zero-velocity update for more than `max_unaided_s`: position drifts freely.
 pub const FLAG_NO_ZUPT: u8 = 4;
+/// A gyroscope reading within 1 % of its axis's range is taken as clipped.
+pub const CLIP_FRACTION: f64 = 0.99;
 
 /// Filter settings (SI: m/s², rad/s, m/s, rad, s; noise densities per √s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,6 +94,14 @@ pub struct FootInsParams {
     pub acc_attitude: f64,
     pub max_gap_s: f64,
     pub max_unaided_s: f64,
+    /// Measuring range of each gyroscope axis, rad/s (0 or NaN: not known / never reached).
+    /// A sample at the rail only bounds the rate from below: each such sample adds
+    /// `(gyr_clip_sigma·dt)²` of attitude variance about that sensor axis. Without it a foot
+    /// swing that over-ranges the gyro leaves a tilt error of 10–40° that the filter, sure of
+    /// its attitude, corrects only over seconds of stances.
+    pub gyr_range: [f64; 3],
+    /// 1-σ of the rate a clipped gyroscope sample misses, rad/s.
+    pub gyr_clip_sigma: f64,
 }
 
 impl Default for FootInsParams {
@@ -127,6 +137,8 @@ impl Default for FootInsParams {
             acc_attitude: 0.5,
             max_gap_s: 0.1,
             max_unaided_s: 5.0,
+            gyr_range: [0.0; 3],
+            gyr_clip_sigma: 0.0,
         }
     }
 }
@@ -365,6 +377,17 @@ impl FootIns {
         for (i0, var) in qd {
             for i in 0..3 {
                 pn[i0 + i][i0 + i] += var;
+            }
+        }
+        for (ax, &range) in s.gyr_range.iter().enumerate() {
+            if range > 0.0 && gyr[ax].abs() >= CLIP_FRACTION * range {
+                // Unknown excess rate about sensor axis `ax`, i.e. about C e_ax in ENU.
+                let var = (s.gyr_clip_sigma * dt).powi(2);
+                for r in 0..3 {
+                    for k in 0..3 {
+                        pn[IT + r][IT + k] += var * c[r][ax] * c[k][ax];
+                    }
+                }
             }
         }
         self.cov = pn;
@@ -667,6 +690,45 @@ mod tests {
         let want = (p.acc_noise + 0.01 * (98.0 - p.g)).powi(2) * 0.005;
         let got = var_after(shock, p) - (var_after(shock, base) - p.acc_noise.powi(2) * 0.005);
         assert!((got - want).abs() < 1e-12 * want.max(1.0), "{got} {want}");
+    }
+
+    #[test]
+    fn a_clipped_gyro_sample_widens_the_attitude_about_its_axis_only() {
+        let range = 8.0;
+        let p = FootInsParams {
+            gyr_range: [0.0, range, 0.0],
+            gyr_clip_sigma: 3.0,
+            ..FootInsParams::default()
+        };
+        // Sensor turned 90° about z: sensor y points to ENU −x.
+        let q = quat::from_rotvec(&[0.0, 0.0, std::f64::consts::FRAC_PI_2]);
+        let tilt_cov = |gyr: Vec3, params: FootInsParams| {
+            let mut ins = FootIns::new(params, [0.0; 3], q);
+            ins.propagate(&gyr, &[0.0, 0.0, params.g], 0.005);
+            std::array::from_fn::<[f64; 3], 3, _>(|r| {
+                std::array::from_fn(|k| ins.cov[IT + r][IT + k])
+            })
+        };
+        let base = FootInsParams::default();
+        let below = [0.0, 0.98 * range, 0.0];
+        let at = [0.0, 0.995 * range, 0.0];
+        let d_below = tilt_cov(below, p);
+        let b_below = tilt_cov(below, base);
+        let d_at = tilt_cov(at, p);
+        let b_at = tilt_cov(at, base);
+        let want = (3.0 * 0.005_f64).powi(2);
+        for r in 0..3 {
+            for k in 0..3 {
+                assert!((d_below[r][k] - b_below[r][k]).abs() < 1e-15);
+                // The extra variance lies along C e_y = (−1, 0, 0) (up to the half-step turn).
+                let extra = d_at[r][k] - b_at[r][k];
+                let expect = if r == 0 && k == 0 { want } else { 0.0 };
+                assert!(
+                    (extra - expect).abs() < 0.05 * want,
+                    "{r}{k}: {extra} vs {expect}"
+                );
+            }
+        }
     }
 
     #[test]
