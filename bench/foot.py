@@ -57,6 +57,7 @@ DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CONFIGS = {
     "foot, adaptive detector (default)": dict(mode="foot"),
     "foot, causal (smooth=False)": dict(mode="foot", smooth=False),
+    "foot, no gyro clip model": dict(mode="foot", gyr_clip_sigma=None),
     "foot + HDE (hde=True)": dict(mode="foot", hde=True),
     "foot, SHOE fixed γ=3e5": dict(mode="foot", detector=nv.DetectorSettings(
         method="shoe", gamma_lo=3e5)),
@@ -207,6 +208,9 @@ NEIGHBOURS = {
     "acc_impact_noise 0.02": dict(acc_impact_noise=0.02),
     "detector ratio 9": dict(detector=nv.DetectorSettings(ratio=9.0)),
     "detector ratio 11": dict(detector=nv.DetectorSettings(ratio=11.0)),
+    "no gyro clip model (gyr_clip_sigma=None)": dict(gyr_clip_sigma=None),
+    "gyr_clip_sigma 2 rad/s": dict(gyr_clip_sigma=2.0),
+    "gyr_clip_sigma 5 rad/s": dict(gyr_clip_sigma=5.0),
 }
 
 
