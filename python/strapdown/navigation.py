@@ -15,6 +15,8 @@ Modes:
   detector calls still, accelerometer and gyroscope biases estimated, optional magnetometer
   heading aid with disturbance rejection (``use_mag=True``, 9-DoF only) and heuristic drift
   elimination (``hde=True``: stride headings near a building axis are snapped to it).
+  Where the gyroscope sits at its measuring range (:func:`gyro_ranges`), the attitude is
+  widened by ``gyr_clip_sigma`` per clipped sample, so the next stance levels it.
   Offline by default (``smooth=True``): each stance's position corrections are spread back
   over the swing before it (:func:`smooth_swings`); ``smooth=False`` returns the causal
   filter's path (also kept in ``meta["pos_causal"]``).
