@@ -11,6 +11,13 @@ scored on inclination only. Speed: samples per second of each method's batch cal
     python bench/orientation_broad.py                  # every method, every trial
     python bench/orientation_broad.py --quick          # first 3 trials
     python bench/orientation_broad.py --methods 'vqf*,madgwick*' --trials 01,24 --csv out.csv
+    python bench/orientation_broad.py --ipin           # + the held-out phone walks (below)
+
+``--ipin``: robustness on recordings the filter was not tuned on — the IPIN 2023 phone walks
+(``../shared/data/ipin2023_t3``) through the hand-held pipeline (6-D orientation, as
+:func:`strapdown.pdr.track_handheld` runs it): 75th-percentile checkpoint error with mekf's
+gyro scale-factor states, without them (``gyro_scale_init=0``) and with Madgwick, and the final
+learnt scale per axis.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ from _peers import Method, peer_methods  # noqa: E402
 from strapdown import Recording, broad_scores  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "broad"
+IPIN = DATA.parent / "ipin2023_t3"
 
 # Our methods: every name in strapdown.orientation.METHODS, the brief's baselines first, each
 # 9-D and 6-D (a copy of the recording without magnetometer). Settings are the defaults except
@@ -228,6 +236,32 @@ def table(rows: list[dict], methods: list[Method]) -> str:
     return "\n".join(lines + notes)
 
 
+def ipin_table(folder: Path = IPIN) -> str:
+    """Hand-held PDR on the IPIN phone walks: mekf with and without scale states, Madgwick."""
+    from strapdown.pdr import checkpoint_errors, track_handheld
+
+    variants = (("mekf", dict(orientation_method="mekf")),
+                ("mekf no scale", dict(orientation_method="mekf",
+                                       orientation_settings={"gyro_scale_init": 0.0})),
+                ("madgwick", dict(orientation_method="madgwick")))
+    lines = [f"{'IPIN walk (p75 checkpoint error, m)':40s}"
+             + "".join(f"{n:>15s}" for n, _ in variants) + "   mekf 6-D scale (x, y, z) %"]
+    for f in sorted(folder.glob("IPIN*.txt")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rec = strapdown.load(f)
+            errs = []
+            for _, kw in variants:
+                r = track_handheld(rec, **kw)
+                e = checkpoint_errors(rec, r.pos, r.floor, rotate=False)
+                errs.append(float(np.percentile(e, 75)))
+            m = strapdown.orientation.Mekf()
+            m.run(rec.gyr, rec.acc, None, t=rec.t)
+        sc = " ".join(f"{100 * v:+.2f}" for v in m.gyro_scale)
+        lines.append(f"{f.stem:40s}" + "".join(f"{e:15.2f}" for e in errs) + f"   {sc}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", type=Path, default=DATA, help=f"BROAD folder (default {DATA})")
@@ -237,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--csv", type=Path, help="write the per-trial table here")
     ap.add_argument("--quick", action="store_true", help="first 3 trials only")
     ap.add_argument("--list", action="store_true", help="list method keys and trials, then exit")
+    ap.add_argument("--ipin", action="store_true",
+                    help=f"also the hand-held PDR on the IPIN phone walks in {IPIN}")
     ap.add_argument("--no-speed", action="store_true",
                     help="skip the speed comparison (VQF vs mekf, serial vs parallel)")
     args = ap.parse_args(argv)
@@ -276,6 +312,12 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_speed:
         print()
         print(speed_table(paths))
+    if args.ipin:
+        print()
+        if IPIN.is_dir():
+            print(ipin_table())
+        else:
+            print(f"IPIN walks not found at {IPIN}: skipped")
     wall = time.perf_counter() - started
     print(f"strapdown {strapdown.__version__}; bench wall time {wall:.0f} s")
     if args.csv:

@@ -238,7 +238,11 @@ class MekfSettings(_Settings):
         gyro_scale_init: initial 1σ of the per-axis gyro scale-factor error (relative), a
             state of the filter: the sensitivity left by a calibrated MEMS gyro's calibration
             (0.5 %), which at 300 °/s drifts the attitude by 1.5 °/s. 0.005 (0: scale not
-            estimated).
+            estimated). The inclination updates the scale only while the sensor tilts enough
+            for this prior error to tilt one accelerometer window by more than its noise
+            (``acc_noise_deg``; about 30° within ``tau_acc_s``): turning about the vertical, as
+            a carried phone does, shows only scale differences, which the turns' centripetal
+            acceleration imitates (docs/orientation_filter.md, observability gate).
         gyro_scale_rw_rts: random walk of the scale-factor error (temperature drift), 1/√s.
             1e-5.
         gyro_scale_clip: largest believed scale-factor error per axis (relative). 0.05.

@@ -17,6 +17,11 @@
 //!   noise that grows with the field's deviation from the reference and with the inclination
 //!   uncertainty (which moves the levelled field's heading by about tan(dip) times as much);
 //! - the gyroscope bias directly, during detected rest.
+//!
+//! The scale factor is a consider state for the inclination updates unless the sensor's own
+//! tilting rotation over the last window could make its prior error visible (observability
+//! gate): turns about the vertical show only scale differences, which centripetal accelerations
+//! imitate.
 
 // Index loops over the fixed 3×3 / 6×6 blocks read like the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
