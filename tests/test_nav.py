@@ -330,3 +330,53 @@ def test_a_clipped_gyro_no_longer_leaves_a_running_walk_tilted():
             runs[sigma] = (np.asarray(mism), np.ptp(tr.pos[:, 2]))
     assert np.percentile(runs[None][0], 90) > 15 and runs[None][1] > 4.5
     assert np.percentile(runs[3.0][0], 90) < 6 and runs[3.0][1] < 3.0
+
+
+def _stance_stat(t, events, floor, swing=1e8):
+    """A SHOE-like statistic: `swing` everywhere except (start, end) runs at their floor."""
+    stat = np.full(len(t), swing)
+    zv = np.zeros(len(t), bool)
+    for (a, b), f in zip(events, floor, strict=True):
+        k = (t >= a) & (t < b)
+        stat[k], zv[k] = f, True
+    return stat, zv
+
+
+def test_a_mid_swing_dip_that_splits_a_swing_is_dropped():
+    t = np.arange(0, 12, 0.005)
+    det = nv.DetectorSettings()
+    real = [(s, s + 0.3) for s in np.arange(0.5, 11.5, 1.0)]  # 0.7 s swings
+    dip = (5.1, 5.13)  # in the swing after the stance at 4.5-4.8 s
+    stat, zv = _stance_stat(t, [*real, dip], [1e3] * len(real) + [5e3])
+    out = nv._drop_extra_stances(zv, stat, t, det)
+    assert not out[(t >= dip[0]) & (t < dip[1])].any()
+    assert (out == (zv & ~((t >= dip[0]) & (t < dip[1])))).all()  # nothing else changed
+    # A dip stiller than its neighbours is kept (it may be the real stance), and a regular
+    # gait, however short its stances, is left alone.
+    stat2, zv2 = _stance_stat(t, [*real, dip], [1e3] * len(real) + [5e2])
+    assert (nv._drop_extra_stances(zv2, stat2, t, det) == zv2).all()
+    run = [(s, s + 0.05) for s in np.arange(0.5, 11.5, 0.75)]
+    stat3, zv3 = _stance_stat(t, run, [1e4] * len(run))
+    assert (nv._drop_extra_stances(zv3, stat3, t, det) == zv3).all()
+    off = nv.DetectorSettings(extra_gap=0.0)
+    assert (nv._drop_extra_stances(zv, stat, t, off) == zv).all()
+
+
+@needs_data
+def test_mid_swing_stances_of_a_fast_walk_are_dropped():
+    # foot_gx5 walk 34 (1.5 m/s): three 10-30 ms "stances" in mid-swing (at 2.26, 7.03 and
+    # 18.61 s; the filter's speed there 1.3-3.1 m/s) stopped the foot and cut three strides
+    # short; the path was up to 2.2 m off its checkpoints.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = sd.load(DATA / "foot_gx5" / "raw" / "SensorConnectData_34.csv")
+        on, _ = nv.detect_zero_velocity(rec)
+        off, _ = nv.detect_zero_velocity(rec, nv.DetectorSettings(extra_gap=0.0))
+        assert not (on & ~off).any()
+        gone = rec.t[off & ~on] - rec.t[0]
+        assert len(gone) > 0
+        for g in gone:
+            assert min(abs(g - x) for x in (2.26, 7.03, 18.61)) < 0.05, g
+        errs = [sd.evaluate(sd.track(rec, detector=nv.DetectorSettings(extra_gap=e)),
+                            rec).checkpoint_errors for e in (0.0, 1.25)]
+    assert np.max(errs[1]) < 1.0 < 2.0 < np.max(errs[0]), [np.max(e) for e in errs]

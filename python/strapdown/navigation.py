@@ -77,7 +77,11 @@ class DetectorSettings:
     event; an interval between events longer than ``recover_gap`` × the local stride period
     (median of the neighbouring intervals) is searched, near each expected stance time, for a
     dip of the statistic that reaches this gait's stance level and rises to a swing on both
-    sides (``strapdown_core::nav::detector``). ``g`` m/s²: None uses the recording's rest.
+    sides (``strapdown_core::nav::detector``). Extra-stance removal (adaptive; ``extra_gap``
+    0 = off): an event that is less still than both neighbours and splits what is, end of the
+    previous event to start of the next, less than ``extra_gap`` local swings is a mid-swing
+    dip and is dropped (:func:`_drop_extra_stances`). ``g`` m/s²: None uses the recording's
+    rest.
     """
 
     method: str = "adaptive"
@@ -94,10 +98,11 @@ class DetectorSettings:
     trim_s: float = 0.01
     recover_gap: float = 1.6
     min_swing_s: float = 0.2
+    extra_gap: float = 1.25
 
     def core_params(self, g: float) -> dict[str, float]:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-             if f.name not in ("method", "trim_s")}
+             if f.name not in ("method", "trim_s", "extra_gap")}
         d["g"] = g if self.g is None else self.g
         return d
 
@@ -322,7 +327,49 @@ def detect_zero_velocity(rec: Recording, settings: DetectorSettings | None = Non
     dt_med = _median_dt(dt)
     stat = _statistic(acc, gyr, dt_med, det, g)
     zv = _core.zv_detect(stat, dt_med, det.core_params(g), det.method == "adaptive")
-    return _trim_runs(np.asarray(zv, bool), det.trim_s, dt_med), stat
+    zv = _trim_runs(np.asarray(zv, bool), det.trim_s, dt_med)
+    return _drop_extra_stances(zv, stat, np.asarray(rec.t, np.float64), det), stat
+
+
+def _drop_extra_stances(zv: np.ndarray, stat: np.ndarray, t: np.ndarray,
+                        det: DetectorSettings) -> np.ndarray:
+    """``zv`` without foot-down events that split one swing in two.
+
+    One foot touches the ground once per stride: where the swing from the end of the event
+    before an event to the start of the event after it is shorter than ``extra_gap`` local
+    swings (the median of the 8 neighbouring swings, accepted between 0.2 and 2 s), and the
+    event is less still than both neighbours (its lowest statistic above theirs), it is a dip
+    of the statistic in mid-swing and its samples are dropped (a ZUPT there stops a foot
+    moving at 1–3 m/s and cuts the stride short)."""
+    if not det.extra_gap > 0 or det.method != "adaptive" or not zv.any():
+        return zv
+    edges = np.diff(np.r_[0, zv.astype(np.int8), 0])
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    # Runs closer than min_swing_s are one event (as in the detector's recovery).
+    groups: list[list[int]] = [[0]]
+    for i in range(1, len(starts)):
+        if t[starts[i]] - t[stops[i - 1] - 1] < det.min_swing_s:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    if len(groups) < 4:
+        return zv
+    a = np.array([starts[g[0]] for g in groups])
+    b = np.array([stops[g[-1]] for g in groups])
+    low = np.array([np.min(stat[x:y]) for x, y in zip(a, b, strict=True)])
+    swing = t[a[1:]] - t[b[:-1] - 1]  # swing[j]: after event j
+    out = zv.copy()
+    for i in range(1, len(groups) - 1):
+        near = np.r_[swing[max(0, i - 5):i - 1], swing[i + 1:i + 5]]
+        if len(near) < 3:
+            continue
+        typical = float(np.median(near))
+        if not 0.2 <= typical <= 2.0:
+            continue
+        joined = t[a[i + 1]] - t[b[i - 1] - 1]
+        if joined < det.extra_gap * typical and low[i] > max(low[i - 1], low[i + 1]):
+            out[a[i]:b[i]] = False
+    return out
 
 
 def _trim_runs(zv: np.ndarray, trim_s: float, dt: float) -> np.ndarray:
@@ -401,6 +448,7 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
         zv = _trim_runs(np.asarray(_core.zv_detect(stat, dt_med, det.core_params(g_det),
                                                    det.method == "adaptive"), bool),
                         det.trim_s, dt_med)
+        zv = _drop_extra_stances(zv, stat, t, det)
     else:
         zv = np.asarray(s.zero_velocity)
         if zv.shape != (len(t),) or zv.dtype.kind not in "bui":
