@@ -58,6 +58,8 @@ CONFIGS = {
     "foot, adaptive detector (default)": dict(mode="foot"),
     "foot, causal (smooth=False)": dict(mode="foot", smooth=False),
     "foot, no gyro clip model": dict(mode="foot", gyr_clip_sigma=None),
+    "foot, no extra-stance removal": dict(mode="foot", detector=nv.DetectorSettings(
+        extra_gap=0.0)),
     "foot + HDE (hde=True)": dict(mode="foot", hde=True),
     "foot, SHOE fixed γ=3e5": dict(mode="foot", detector=nv.DetectorSettings(
         method="shoe", gamma_lo=3e5)),
@@ -126,7 +128,7 @@ def run(quick: bool) -> int:
     timers: dict[str, tuple[KernelTimer, float, int]] = {}
     jobs = [(c, p) for c in CONFIGS for p in recs]
     for name, kw in CONFIGS.items():
-        r: dict = dict(armse=[], sd_err=[], xio=[], gx5_pct=[], gx5_m=[])
+        r: dict = dict(armse=[], sd_err=[], xio=[], gx5_pct=[], gx5_m=[], gx5_cp=[])
         wall, n_samp = 0.0, 0
         with KernelTimer() as kt:
             for p, rec in recs.items():
@@ -147,6 +149,7 @@ def run(quick: bool) -> int:
                         ev = sd.evaluate(tr, rec)
                         r["gx5_pct"].append(ev.drift_pct)
                         r["gx5_m"].append(ev.final_error)
+                        r["gx5_cp"].append(float(np.sqrt(np.mean(ev.checkpoint_errors ** 2))))
         results[name] = r
         timers[name] = (kt, wall, n_samp)
     print(file=sys.stderr)
@@ -167,6 +170,9 @@ def run(quick: bool) -> int:
               f"{' / '.join(fmt(x) for x in r['xio']):>18}"
               f"{' '.join(f'{x:.2f}' if x < 10 else f'{x:.0f}' for x in r['gx5_pct']):>34}"
               f"{np.median(r['gx5_pct']):>10.2f}{np.median(r['gx5_m']):>10.2f}")
+    print("\nfoot_gx5 RMS error over all checkpoints (m), each walk:")
+    for name in ("foot, adaptive detector (default)", "foot, no extra-stance removal"):
+        print(f"  {name:<36}" + " ".join(f"{x:.2f}" for x in results[name]["gx5_cp"]))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         lab = [sd.evaluate(sd.track(recs[p], mode="foot",
@@ -203,6 +209,9 @@ NEIGHBOURS = {
     "recover_gap 1.8": dict(detector=nv.DetectorSettings(recover_gap=1.8)),
     "min_swing_s 0.15": dict(detector=nv.DetectorSettings(min_swing_s=0.15)),
     "min_swing_s 0.3": dict(detector=nv.DetectorSettings(min_swing_s=0.3)),
+    "no extra-stance removal (extra_gap=0)": dict(detector=nv.DetectorSettings(extra_gap=0.0)),
+    "extra_gap 1.1": dict(detector=nv.DetectorSettings(extra_gap=1.1)),
+    "extra_gap 1.4": dict(detector=nv.DetectorSettings(extra_gap=1.4)),
     "no impact noise (acc_impact_noise=0)": dict(acc_impact_noise=0.0),
     "acc_impact_noise 0.005": dict(acc_impact_noise=0.005),
     "acc_impact_noise 0.02": dict(acc_impact_noise=0.02),
