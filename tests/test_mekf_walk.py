@@ -65,7 +65,8 @@ def test_phone_walk_does_not_teach_a_scale_error_6d():
     estimate must stay well inside its prior; 0.25 % of the 3240° turned is 8° of heading).
     Without the gate the filter learnt y +1.25 %, z −1.25 % here — the pattern of the IPIN
     phone walk — since only s_y − s_z is seen in turns about the vertical with the phone
-    tipped about x, and the centripetal acceleration of the turns imitates it."""
+    tipped about x, and the centripetal acceleration of the turns imitates it (the same turns
+    made in place learnt 0.07 %, the walk without gait motion still 1.2 %)."""
     rec = simulate(phone_walk(), PHONE, 100.0, seed=1)
     f = sd.orientation.Mekf()
     dt = np.diff(rec.t, prepend=rec.t[0] - 0.01)
