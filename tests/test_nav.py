@@ -362,6 +362,23 @@ def test_a_mid_swing_dip_that_splits_a_swing_is_dropped():
     assert (nv._drop_extra_stances(zv, stat, t, off) == zv).all()
 
 
+def test_a_shuffle_within_a_stance_is_not_a_mid_swing_dip():
+    # A foot that shifts a little between two still parts of one stance (PyShoe's walks have
+    # them: the authors' labels and VICON say still) is kept; the same timing with a swing's
+    # motion on both sides is a dip and goes.
+    t = np.arange(0, 12, 0.005)
+    det = nv.DetectorSettings()
+    real = [(s, s + 0.25) for s in np.arange(0.5, 11.5, 1.0) if s != 4.5]
+    parts = [(4.5, 4.6), (4.8, 4.85)]
+    stat, zv = _stance_stat(t, [*real, *parts], [1e3] * len(real) + [1e3, 2e3])
+    second = (t >= 4.8) & (t < 4.85)
+    stat[(t >= 4.6) & (t < 4.8)] = 5e4  # a shuffle
+    assert (nv._drop_extra_stances(zv, stat, t, det) == zv).all()
+    stat[(t >= 4.6) & (t < 4.8)] = 1e8  # a swing
+    out = nv._drop_extra_stances(zv, stat, t, det)
+    assert not out[second].any() and (out == (zv & ~second)).all()
+
+
 @needs_data
 def test_mid_swing_stances_of_a_fast_walk_are_dropped():
     # foot_gx5 walk 34 (1.5 m/s): three 10-30 ms "stances" in mid-swing (at 2.26, 7.03 and

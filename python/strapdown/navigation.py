@@ -78,10 +78,10 @@ class DetectorSettings:
     (median of the neighbouring intervals) is searched, near each expected stance time, for a
     dip of the statistic that reaches this gait's stance level and rises to a swing on both
     sides (``strapdown_core::nav::detector``). Extra-stance removal (adaptive; ``extra_gap``
-    0 = off): an event that is less still than both neighbours and splits what is, end of the
-    previous event to start of the next, less than ``extra_gap`` local swings is a mid-swing
-    dip and is dropped (:func:`_drop_extra_stances`). ``g`` m/s²: None uses the recording's
-    rest.
+    0 = off): an event that is less still than both neighbours, has a swing on both sides and
+    splits what is, end of the previous event to start of the next, less than ``extra_gap``
+    local swings is a mid-swing dip and is dropped (:func:`_drop_extra_stances`). ``g`` m/s²:
+    None uses the recording's rest.
     """
 
     method: str = "adaptive"
@@ -337,10 +337,12 @@ def _drop_extra_stances(zv: np.ndarray, stat: np.ndarray, t: np.ndarray,
 
     One foot touches the ground once per stride: where the swing from the end of the event
     before an event to the start of the event after it is shorter than ``extra_gap`` local
-    swings (the median of the 8 neighbouring swings, accepted between 0.2 and 2 s), and the
-    event is less still than both neighbours (its lowest statistic above theirs), it is a dip
-    of the statistic in mid-swing and its samples are dropped (a ZUPT there stops a foot
-    moving at 1–3 m/s and cuts the stride short)."""
+    swings (the median of the 8 neighbouring swings, accepted between 0.2 and 2 s), the event
+    is less still than both neighbours (its lowest statistic above theirs), and the statistic
+    on both sides of it peaks above 1/``ratio`` of the neighbouring swings' median peak (both
+    sides are parts of a swing: a foot shuffled between two still parts of one stance moves far
+    less), it is a dip of the statistic in mid-swing and its samples are dropped (a ZUPT there
+    stops a foot moving at 1–3 m/s and cuts the stride short)."""
     if not det.extra_gap > 0 or det.method != "adaptive" or not zv.any():
         return zv
     edges = np.diff(np.r_[0, zv.astype(np.int8), 0])
@@ -358,16 +360,21 @@ def _drop_extra_stances(zv: np.ndarray, stat: np.ndarray, t: np.ndarray,
     b = np.array([stops[g[-1]] for g in groups])
     low = np.array([np.min(stat[x:y]) for x, y in zip(a, b, strict=True)])
     swing = t[a[1:]] - t[b[:-1] - 1]  # swing[j]: after event j
+    peak = np.array([np.max(stat[x:y]) for x, y in zip(b[:-1], a[1:], strict=True)])
     out = zv.copy()
     for i in range(1, len(groups) - 1):
-        near = np.r_[swing[max(0, i - 5):i - 1], swing[i + 1:i + 5]]
-        if len(near) < 3:
+        nb = np.r_[np.arange(max(0, i - 5), i - 1), np.arange(i + 1, min(len(swing), i + 5))]
+        if len(nb) < 3:
             continue
-        typical = float(np.median(near))
+        typical = float(np.median(swing[nb]))
         if not 0.2 <= typical <= 2.0:
             continue
         joined = t[a[i + 1]] - t[b[i - 1] - 1]
-        if joined < det.extra_gap * typical and low[i] > max(low[i - 1], low[i + 1]):
+        # Both sides must be parts of a swing: a foot shuffled between two still parts of
+        # one stance moves far less than in its strides.
+        moving = min(peak[i - 1], peak[i]) >= float(np.median(peak[nb])) / det.ratio
+        if (joined < det.extra_gap * typical and low[i] > max(low[i - 1], low[i + 1])
+                and moving):
             out[a[i]:b[i]] = False
     return out
 
