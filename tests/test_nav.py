@@ -282,7 +282,8 @@ def test_a_missed_running_stance_is_recovered_from_the_stride_period():
     assert rec.truth.extra["zv_shoe_opt"][new].all()
     scores = [sd.evaluate(sd.track(rec, detector=nv.DetectorSettings(recover_gap=g)), rec,
                           align="pyshoe").armse_2d for g in (0.0, 1.6)]
-    assert scores[1] < 0.07 < 0.08 < scores[0], scores
+    # (with the pivot-height ZUPT the unaided strides cost less: 0.052 m instead of 0.29)
+    assert scores[1] < 0.045 < 0.05 < scores[0], scores
 
 
 def test_gyro_ranges_tell_a_rail_from_a_natural_peak():
@@ -383,7 +384,7 @@ def test_a_shuffle_within_a_stance_is_not_a_mid_swing_dip():
 def test_mid_swing_stances_of_a_fast_walk_are_dropped():
     # foot_gx5 walk 34 (1.5 m/s): three 10-30 ms "stances" in mid-swing (at 2.26, 7.03 and
     # 18.61 s; the filter's speed there 1.3-3.1 m/s) stopped the foot and cut three strides
-    # short; the path was up to 2.2 m off its checkpoints.
+    # short; the path was up to 1.7 m off its checkpoints (2.2 m without the pivot-height ZUPT).
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         rec = sd.load(DATA / "foot_gx5" / "raw" / "SensorConnectData_34.csv")
@@ -396,4 +397,4 @@ def test_mid_swing_stances_of_a_fast_walk_are_dropped():
             assert min(abs(g - x) for x in (2.26, 7.03, 18.61)) < 0.05, g
         errs = [sd.evaluate(sd.track(rec, detector=nv.DetectorSettings(extra_gap=e)),
                             rec).checkpoint_errors for e in (0.0, 1.25)]
-    assert np.max(errs[1]) < 1.0 < 2.0 < np.max(errs[0]), [np.max(e) for e in errs]
+    assert np.max(errs[1]) < 0.8 < 1.5 < np.max(errs[0]), [np.max(e) for e in errs]

@@ -117,8 +117,10 @@ class FootSettings:
     without it the stance's ZUPT explains them as attitude error); bias walks
     ``acc_bias_walk``, ``gyr_bias_walk``; ``zupt_sigma`` m/s and ``zaru_sigma`` rad/s the
     update noises (``zupt_soft``: see :func:`_zupt_sigma`; ZARU only while the rate is below
-    ``zaru_gate`` rad/s, because a stance foot rolls from heel to toe); ``init_*_sigma`` the
-    initial 1-σ (m, m/s, rad, m/s², rad/s).
+    ``zaru_gate`` rad/s, because a stance foot rolls from heel to toe); ``zupt_pivot_height``
+    m: the stance foot rolls about a point on the ground this far below the IMU, so the ZUPT
+    expects the IMU to move at ``ω × (0, 0, h)`` (ENU) rather than be still (0 = a plain
+    ZUPT); ``init_*_sigma`` the initial 1-σ (m, m/s, rad, m/s², rad/s).
     ``use_mag``: magnetometer heading once per stance with ``mag_sigma`` rad, rejected when
     the field's norm deviates by more than ``mag_norm_tol`` (fraction) or its dip by more than
     ``mag_dip_tol`` rad from the initial rest. ``hde``: heuristic drift elimination with
@@ -158,6 +160,7 @@ class FootSettings:
     gyr_bias_walk: float = 1e-5
     acc_impact_noise: float = 0.01
     zupt_sigma: float = 0.02
+    zupt_pivot_height: float = 0.05
     zaru_sigma: float = 0.01
     use_zaru: bool = True
     zaru_gate: float = 0.02

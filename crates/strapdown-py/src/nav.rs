@@ -66,7 +66,7 @@ fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
     })
 }
 
-const INS_KEYS: [&str; 34] = [
+const INS_KEYS: [&str; 35] = [
     "g",
     "acc_noise",
     "gyr_noise",
@@ -101,6 +101,7 @@ const INS_KEYS: [&str; 34] = [
     "gyr_range_y",
     "gyr_range_z",
     "gyr_clip_sigma",
+    "zupt_pivot_height",
 ];
 
 fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
@@ -138,6 +139,7 @@ fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
         hde_straight: v[29] != 0.0,
         gyr_range: [v[30], v[31], v[32]],
         gyr_clip_sigma: v[33],
+        zupt_pivot_height: v[34],
     })
 }
 

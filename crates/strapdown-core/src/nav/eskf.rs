@@ -102,6 +102,9 @@ pub struct FootInsParams {
     pub gyr_range: [f64; 3],
     /// 1-σ of the rate a clipped gyroscope sample misses, rad/s.
     pub gyr_clip_sigma: f64,
+    /// Height of the IMU above the point on the ground the stance foot rolls about, m: the
+    /// ZUPT expects the IMU to move at `ω × (0, 0, h)` (ENU), not to be still.
+    pub zupt_pivot_height: f64,
 }
 
 impl Default for FootInsParams {
@@ -139,6 +142,7 @@ impl Default for FootInsParams {
             max_unaided_s: 5.0,
             gyr_range: [0.0; 3],
             gyr_clip_sigma: 0.0,
+            zupt_pivot_height: 0.0,
         }
     }
 }
@@ -449,7 +453,11 @@ impl FootIns {
 
     fn zupt(&mut self, gyr: &Vec3, sigma: f64) {
         let zs = sigma * sigma;
-        let z = [-self.v[0], -self.v[1], -self.v[2]];
+        let h = self.params.zupt_pivot_height;
+        let w: Vec3 = std::array::from_fn(|i| gyr[i] - self.bg[i]);
+        let w_n = quat::rotate(&self.q, &w);
+        // ω × (0, 0, h): a foot rolling about a ground point h below the IMU.
+        let z = [h * w_n[1] - self.v[0], -h * w_n[0] - self.v[1], -self.v[2]];
         self.update_direct(&[IV, IV + 1, IV + 2], &z, &[zs; 3]);
         if self.params.use_zaru {
             let z: Vec3 = std::array::from_fn(|i| gyr[i] - self.bg[i]);
@@ -767,6 +775,35 @@ mod tests {
             stride(&mut ins, 175.0).abs() > 1.0,
             "without the rule it is snapped"
         );
+    }
+
+    #[test]
+    fn zupt_expects_a_foot_rolling_about_a_ground_point() {
+        // Pitched 30° nose-up, rolling at 2 rad/s about the sensor's y axis: the IMU, h above
+        // the ground point, moves at ω_n × (0, 0, h).
+        let h = 0.05;
+        let p = FootInsParams {
+            zupt_pivot_height: h,
+            ..FootInsParams::default()
+        };
+        let q = quat::from_rotvec(&[0.0, -30f64.to_radians(), 0.0]);
+        let mut ins = FootIns::new(p, [0.0; 3], q);
+        for i in 0..3 {
+            ins.cov[IV + i][IV + i] = 1.0;
+        }
+        let w = [0.0, 2.0, 0.0];
+        ins.zupt(&w, 1e-3);
+        let w_n = quat::rotate(&q, &w);
+        let want = [h * w_n[1], -h * w_n[0], 0.0];
+        for i in 0..3 {
+            assert!(
+                (ins.v[i] - want[i]).abs() < 1e-4,
+                "{:?} vs {:?}",
+                ins.v,
+                want
+            );
+        }
+        assert!(want[0] > 0.09, "{want:?}"); // forward: the test is not trivially zero
     }
 
     #[test]
