@@ -60,6 +60,7 @@ CONFIGS = {
     "foot, no gyro clip model": dict(mode="foot", gyr_clip_sigma=None),
     "foot, no extra-stance removal": dict(mode="foot", detector=nv.DetectorSettings(
         extra_gap=0.0)),
+    "foot, plain ZUPT (pivot height 0)": dict(mode="foot", zupt_pivot_height=0.0),
     "foot + HDE (hde=True)": dict(mode="foot", hde=True),
     "foot, SHOE fixed γ=3e5": dict(mode="foot", detector=nv.DetectorSettings(
         method="shoe", gamma_lo=3e5)),
@@ -171,7 +172,8 @@ def run(quick: bool) -> int:
               f"{' '.join(f'{x:.2f}' if x < 10 else f'{x:.0f}' for x in r['gx5_pct']):>34}"
               f"{np.median(r['gx5_pct']):>10.2f}{np.median(r['gx5_m']):>10.2f}")
     print("\nfoot_gx5 RMS error over all checkpoints (m), each walk:")
-    for name in ("foot, adaptive detector (default)", "foot, no extra-stance removal"):
+    for name in ("foot, adaptive detector (default)", "foot, no extra-stance removal",
+                 "foot, plain ZUPT (pivot height 0)"):
         print(f"  {name:<36}" + " ".join(f"{x:.2f}" for x in results[name]["gx5_cp"]))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -220,6 +222,9 @@ NEIGHBOURS = {
     "no gyro clip model (gyr_clip_sigma=None)": dict(gyr_clip_sigma=None),
     "gyr_clip_sigma 2 rad/s": dict(gyr_clip_sigma=2.0),
     "gyr_clip_sigma 5 rad/s": dict(gyr_clip_sigma=5.0),
+    "plain ZUPT (zupt_pivot_height=0)": dict(zupt_pivot_height=0.0),
+    "zupt_pivot_height 0.03 m": dict(zupt_pivot_height=0.03),
+    "zupt_pivot_height 0.08 m": dict(zupt_pivot_height=0.08),
 }
 
 
@@ -320,6 +325,8 @@ STRIDE_CAUSES = {
     "gyro scale 1.02": (lambda r: dataclass_replace(r, gyr=np.asarray(r.gyr) * 1.02), {}),
     "acc rotated at interval start": (lambda r: r, dict(acc_attitude=0.0)),
     "acc rotated at interval end": (lambda r: r, dict(acc_attitude=1.0)),
+    "plain ZUPT (zupt_pivot_height=0)": (lambda r: r, dict(zupt_pivot_height=0.0)),
+    "ZUPT pivot height 0.08 m": (lambda r: r, dict(zupt_pivot_height=0.08)),
     "stance not trimmed (trim_s=0)": (lambda r: r, dict(detector=nv.DetectorSettings(
         trim_s=0.0))),
     "stance trimmed 30 ms (*)": (lambda r: r, dict(detector=nv.DetectorSettings(trim_s=0.03))),
