@@ -18,6 +18,12 @@ scored on inclination only. Speed: samples per second of each method's batch cal
 :func:`strapdown.pdr.track_handheld` runs it): 75th-percentile checkpoint error with mekf's
 gyro scale-factor states, without them (``gyro_scale_init=0``) and with Madgwick, and the final
 learnt scale per axis.
+
+``--ref-delay-ms D`` (diagnostic, not the BROAD protocol, whose delay is 0): score against the
+optical reference delayed by ``D`` ms, i.e. the reference orientation at ``t − D``
+(normalised linear interpolation between adjacent valid reference samples; samples whose
+neighbours are not both valid are left out). At 300–430 °/s a 2.6 ms offset between the IMU and
+the reference clocks is 1.4° of error common to every method (``bench/README.md``, round 7).
 """
 
 from __future__ import annotations
@@ -56,6 +62,27 @@ def load_trial(path: Path) -> Recording:
     if rec.truth is None or rec.truth.quat_wxyz is None or rec.truth.movement is None:
         raise ValueError(f"{path}: no optical reference / movement mask; not a BROAD trial")
     return rec
+
+
+def delayed_reference(rec: Recording, delay_s: float) -> Recording:
+    """``rec`` with its reference orientation (and validity) resampled at ``t − delay_s``."""
+    tr = rec.truth
+    q = np.asarray(tr.quat_wxyz, dtype=float)
+    ok = np.isfinite(q).all(axis=1)
+    if tr.quat_valid is not None:
+        ok &= np.asarray(tr.quat_valid, dtype=bool)
+    t = rec.t
+    ts = t - delay_s
+    i = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 2)
+    frac = (ts - t[i]) / (t[i + 1] - t[i])
+    inside = (frac >= 0.0) & (frac <= 1.0) & ok[i] & ok[i + 1]
+    q0, q1 = q[i], q[i + 1].copy()
+    # q and −q are the same orientation: interpolate along the shorter arc.
+    q1[np.einsum("ij,ij->i", q0, q1) < 0] *= -1
+    qi = (1 - frac)[:, None] * q0 + frac[:, None] * q1
+    qi /= np.linalg.norm(qi, axis=1, keepdims=True)
+    qi[~inside] = np.nan
+    return replace(rec, truth=replace(tr, quat_wxyz=qi, quat_valid=inside))
 
 
 def without_mag(rec: Recording) -> Recording:
@@ -159,11 +186,14 @@ def select(items: list, keys: list[str], patterns: str | None, what: str) -> lis
     return chosen
 
 
-def run_bench(data: Path, trial_paths: list[Path], methods: list[Method]) -> list[dict]:
+def run_bench(data: Path, trial_paths: list[Path], methods: list[Method],
+              ref_delay_s: float = 0.0) -> list[dict]:
     rows = []
     groups = trial_groups(data, [p.stem for p in trial_paths])
     for path in trial_paths:
         rec = load_trial(path)
+        if ref_delay_s:
+            rec = delayed_reference(rec, ref_delay_s)
         tr = rec.truth
         print(f"{path.stem}: {len(rec)} samples, {rec.rate:.1f} Hz", file=sys.stderr, flush=True)
         for m in methods:
@@ -275,6 +305,9 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"also the hand-held PDR on the IPIN phone walks in {IPIN}")
     ap.add_argument("--no-speed", action="store_true",
                     help="skip the speed comparison (VQF vs mekf, serial vs parallel)")
+    ap.add_argument("--ref-delay-ms", type=float, default=0.0,
+                    help="diagnostic: score against the reference delayed by this many ms "
+                         "(BROAD protocol: 0)")
     args = ap.parse_args(argv)
 
     if not args.data.is_dir():
@@ -297,14 +330,16 @@ def main(argv: list[str] | None = None) -> int:
 
     started = time.perf_counter()
     try:
-        rows = run_bench(args.data, paths, methods)
+        rows = run_bench(args.data, paths, methods, args.ref_delay_ms / 1000.0)
     except ValueError as exc:  # a trial strapdown.load rejects: its message names file and field
         print(f"error: {exc}", file=sys.stderr)
         return 2
     n_dist = len({r["trial"] for r in rows if r["group"] == "disturbed"})
     print(f"\nBROAD, {len(paths)} trials ({len(paths) - n_dist} undisturbed, {n_dist} disturbed), "
           f"{args.data}; RMSE in degrees, mean over trials; 6-D rows scored on inclination only; "
-          "worst = largest per-trial total RMSE (inclination for 6-D)")
+          "worst = largest per-trial total RMSE (inclination for 6-D)"
+          + (f"; DIAGNOSTIC: reference delayed by {args.ref_delay_ms:g} ms (not the protocol)"
+             if args.ref_delay_ms else ""))
     print(table(rows, methods))
     print("\nrows:")
     for m in methods:
