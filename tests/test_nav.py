@@ -398,3 +398,22 @@ def test_mid_swing_stances_of_a_fast_walk_are_dropped():
         errs = [sd.evaluate(sd.track(rec, detector=nv.DetectorSettings(extra_gap=e)),
                             rec).checkpoint_errors for e in (0.0, 1.25)]
     assert np.max(errs[1]) < 0.8 < 1.5 < np.max(errs[0]), [np.max(e) for e in errs]
+
+
+@needs_data
+def test_the_pivot_height_zupt_lengthens_short_strides_towards_vicon():
+    # A plain ZUPT holds still an IMU that rolls with the foot about a ground point; strides
+    # (between stance midpoints, against VICON) come out short, more so on the fast session.
+    from strapdown.evaluation import stride_lengths
+
+    for name, lo in (("2017-11-27-11-18-11", 0.008), ("2017-11-22-11-22-03", 0.003)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rec = sd.load(DATA / "pyshoe_vicon" / f"{name}.mat")
+            ratio = []
+            for h in (0.0, 0.05):
+                tr = sd.track(rec, zupt_pivot_height=h)
+                e, r = stride_lengths(tr.pos, tr.zupt, rec.truth.pos)
+                assert len(e) > 15
+                ratio.append(e.sum() / r.sum())
+        assert ratio[0] + lo < ratio[1] < 1.0, (name, ratio)
