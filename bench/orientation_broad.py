@@ -36,6 +36,7 @@ import os
 import sys
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -127,6 +128,7 @@ def speed_table(paths: list[Path], repeats: int = 7) -> str:
 
     recs = [load_trial(p) for p in paths]
     arrays = [_arrays(r, True) for r in recs]
+    ref = np.random.default_rng(0).random(2_000_000)
     n = sum(len(r) for r in recs)
     cores = os.cpu_count() or 1
     runs = {
@@ -138,6 +140,14 @@ def speed_table(paths: list[Path], repeats: int = 7) -> str:
                          for r, (g, a, m) in zip(recs, arrays, strict=True)],
         "one": lambda: strapdown.estimate_orientation_many(recs, threads=1),
         "many": lambda: strapdown.estimate_orientation_many(recs, threads=cores),
+        # The machine's own ceiling for the line above: the same GIL-free numpy work done once
+        # per core, one after another against all at once (a VM's cores share caches and
+        # hosts, so even this stays below cores× here).
+        "ref_one": lambda: [np.sort(ref, kind="heapsort") for _ in range(cores)],
+        "ref_many": lambda: _in_threads(lambda: np.sort(ref, kind="heapsort"), cores),
+        # ... and for streaming work like a filter's (inputs read and outputs written once).
+        "str_one": lambda: [_stream(ref) for _ in range(cores)],
+        "str_many": lambda: _in_threads(lambda: _stream(ref), cores),
     }
     # Interleaved: every repeat times each call once, in turn, so that a load change on the
     # shared machine hits all of them alike; the best time of each counts.
@@ -156,8 +166,22 @@ def speed_table(paths: list[Path], repeats: int = 7) -> str:
              f"  mekf 9-D _core.mekf_batch               {core:10.3g}  ({core / v:.2f}x VQF)",
              f"  estimate_orientation_many, 1 thread     {one:10.3g}",
              f"  estimate_orientation_many, {cores} cores     {many:10.3g}  "
-             f"({many / one:.2f}x serial)"]
+             f"({many / one:.2f}x serial)",
+             f"  machine ceiling (numpy heapsort, {cores} threads vs serial, same run)  "
+             f"{times['ref_one'] / times['ref_many']:.2f}x",
+             f"  machine ceiling (numpy streaming sin, {cores} threads vs serial, same run)  "
+             f"{times['str_one'] / times['str_many']:.2f}x"]
     return "\n".join(lines)
+
+
+def _stream(x: np.ndarray) -> None:
+    for lo in range(0, len(x), 200_000):
+        np.sin(np.sin(x[lo:lo + 200_000]))
+
+
+def _in_threads(job, k: int) -> None:
+    with ThreadPoolExecutor(k) as ex:
+        list(ex.map(lambda _: job(), range(k)))
 
 
 def trial_groups(data: Path, names: list[str]) -> dict[str, str]:
