@@ -24,6 +24,7 @@ Protocols (../shared/data/README.md):
     python bench/foot.py --quick    # 5 PyShoe trials, the short x-io walk, 2 gx5 walks
     python bench/foot.py --sensitivity   # the default beside its neighbouring settings
     python bench/foot.py --strides       # why strides come out short: candidate causes
+    python bench/foot.py --gcp-strides   # foot_gx5: each GCP stride against the IMU's own
 
 ``--strides`` (PyShoe VICON, 28 trials): the stride-length ratio (estimate / VICON, strides
 between stance midpoints, ``strapdown.evaluation.stride_lengths``) per recording session, and,
@@ -298,6 +299,97 @@ def swing_residuals(rec, tr, acc_attitude: float = 0.5) -> np.ndarray:
     return np.array(out).reshape(-1, 3)
 
 
+def _open_loop(rec, tr, k0: int, k1: int, acc_attitude: float = 0.5) -> tuple[np.ndarray,
+                                                                              np.ndarray]:
+    """Displacement (3,) m and velocity (3,) m/s of an open-loop integration from the filter's
+    attitude and zero velocity at sample k0 to k1 (raw data minus the filter's biases)."""
+    from scipy.spatial.transform import Rotation
+
+    t = np.asarray(rec.t, float)
+    ba, bg = (np.asarray(tr.meta[k]).reshape(-1, 3)[k0 if np.ndim(tr.meta[k]) == 2 else 0]
+              for k in ("acc_bias", "gyr_bias"))
+    acc = np.asarray(rec.acc, float)[k0 + 1:k1 + 1] - ba
+    w = np.asarray(rec.gyr, float)[k0 + 1:k1 + 1] - bg
+    dt = np.diff(t[k0:k1 + 1])
+    r = Rotation.from_quat(np.asarray(tr.quat_wxyz)[k0, [1, 2, 3, 0]])
+    rots = []
+    for s_ in Rotation.from_rotvec(w * dt[:, None]):
+        rots.append(r)
+        r = r * s_
+    rm = Rotation.concatenate(rots) * Rotation.from_rotvec(acc_attitude * w * dt[:, None])
+    v = np.cumsum((rm.apply(acc) - [0.0, 0.0, tr.meta["g"]]) * dt[:, None], axis=0)
+    return np.sum(v * dt[:, None], axis=0), v[-1]
+
+
+def gcp_strides(tol: float = 0.2, vmax: float = 0.3) -> int:
+    """foot_gx5: each ground-control stride beside the IMU's own stride between the same two
+    stances. Alignment-free: lengths, and turn angles (change of direction from the stride
+    before). The IMU stride is integrated open-loop from the end of the stance at one GCP's
+    time to the middle of the next (filter attitude and biases at the start, zero velocity),
+    with the speed left there (|v_end|, small when the integration is consistent)."""
+    walks = sorted((DATA / "foot_gx5" / "raw").glob("*.csv"))
+    if not walks:
+        print(f"foot_gx5 not found under {DATA}", file=sys.stderr)
+        return 1
+    print(f"foot_gx5 ground-control strides against the IMU's, {time.strftime('%Y-%m-%d')}; "
+          f"rows: strides whose lengths differ by more than {tol} m\n")
+    hdr = (f"{'walk':<6}{'stride':>7}{'t (s)':>8}{'GCP m':>7}{'open m':>8}{'filt m':>8}"
+           f"{'|v_end|':>8}{'GCP turn':>9}{'our turn':>9}")
+    print(hdr + "\n" + "-" * len(hdr))
+    summary = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for p in walks:
+            rec = sd.load(p)
+            tr = sd.track(rec, mode="foot")
+            cp = rec.truth.checkpoints
+            k = np.asarray(cp.pos, float)[:, :2]
+            a, b = _runs(tr.zupt)
+            t = np.asarray(rec.t, float)
+            # the stance ending nearest each GCP time (GCP times are stride ends, 0-0.25 s
+            # after ours); none within 0.3 s: the detector missed that footfall, and its
+            # strides are skipped
+            j = np.array([int(np.argmin(np.abs(t[b - 1] - tc))) for tc in cp.t])
+            seen = np.abs(t[b[j] - 1] - cp.t) <= 0.3
+            name = p.stem.rsplit("_", 1)[-1]
+            for i in np.flatnonzero(~seen):
+                print(f"{name:<6}{'GCP ' + str(i):>7}{cp.t[i]:8.2f}  no stance detected within "
+                      f"0.3 s: strides {i - 1}->{i}, {i}->{i + 1} skipped")
+            d_g = np.diff(k, axis=0)
+            mid = (a + b - 1) // 2
+            d_f = np.diff(tr.pos[mid[j], :2], axis=0)
+            rows = []
+            for i in range(len(j) - 1):
+                k0, k1 = b[j[i]] - 1, mid[j[i + 1]]
+                pd, ve = _open_loop(rec, tr, k0, k1)
+                rows.append((np.linalg.norm(d_g[i]), np.linalg.norm(pd[:2]),
+                             np.linalg.norm(d_f[i]), np.linalg.norm(ve)))
+            rows = np.array(rows)
+            use = seen[:-1] & seen[1:]
+            ang = lambda d: np.degrees(np.arctan2(d[:, 1], d[:, 0]))  # noqa: E731
+            turn_g = (np.diff(ang(d_g)) + 180) % 360 - 180
+            turn_f = (np.diff(ang(d_f)) + 180) % 360 - 180
+            diff = np.abs(rows[:, 0] - rows[:, 1])
+            # an open-loop stride that ends fast is not a measurement (e.g. a clipped gyro)
+            good = use & (rows[:, 3] < vmax)
+            for i in np.flatnonzero(good & (diff > tol)):
+                tg = f"{turn_g[i - 1]:9.0f}" if i else f"{'':>9}"
+                tf = f"{turn_f[i - 1]:9.0f}" if i else f"{'':>9}"
+                print(f"{name:<6}{f'{i}->{i + 1}':>7}{cp.t[i]:8.2f}{rows[i, 0]:7.2f}"
+                      f"{rows[i, 1]:8.2f}{rows[i, 2]:8.2f}{rows[i, 3]:8.2f}{tg}{tf}")
+            ok = good & (diff <= tol)
+            summary.append((name, len(rows), int(good.sum()), int((good & ~ok).sum()),
+                            float(np.median(rows[good, 1] / rows[good, 0])),
+                            float(np.median(diff[ok])) if ok.any() else math.nan,
+                            float(np.median(rows[use, 3]))))
+    print(f"\nper walk: strides; consistent ones (both stances detected, |v_end| < {vmax} m/s); "
+          "of them beyond the tolerance; their median length ratio (open-loop / GCP); median "
+          "|open - GCP| of the rest (m); median |v_end| (m/s)")
+    for s_ in summary:
+        print(f"  {s_[0]:<4}{s_[1]:4d}{s_[2]:4d}{s_[3]:4d}{s_[4]:8.3f}{s_[5]:8.3f}{s_[6]:8.3f}")
+    return 0
+
+
 def _shift(x, t, d):
     """x(t - d): the signal delayed by d s (linear interpolation)."""
     return np.column_stack([np.interp(t - d, t, x[:, i]) for i in range(x.shape[1])])
@@ -405,7 +497,11 @@ def main() -> int:
                     help="the default beside its neighbouring settings, one change per row")
     ap.add_argument("--strides", action="store_true",
                     help="stride-length ratio per session and candidate causes of short strides")
+    ap.add_argument("--gcp-strides", action="store_true",
+                    help="foot_gx5: ground-control strides against the IMU's own (lengths, turns)")
     args = ap.parse_args()
+    if args.gcp_strides:
+        return gcp_strides()
     if args.strides:
         return strides()
     return sensitivity() if args.sensitivity else run(args.quick)
