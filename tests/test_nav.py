@@ -417,3 +417,58 @@ def test_the_pivot_height_zupt_lengthens_short_strides_towards_vicon():
                 assert len(e) > 15
                 ratio.append(e.sum() / r.sum())
         assert ratio[0] + lo < ratio[1] < 1.0, (name, ratio)
+
+
+@needs_data
+def test_walk31_u_turn_stride_is_short_in_the_imu_data_not_by_the_filter():
+    # foot_gx5 walk 31 loses 0.9 m in its last U-turn. The GCPs make stride 30->31 1.31 m; the
+    # raw IMU, integrated open-loop (no update, no detector or pivot model) from the filter's
+    # attitude at the end of stance 30 to the middle of stance 31, makes it ~0.7 m and closes
+    # at rest, as the filter does; a normal stride before the turn agrees with its GCP.
+    from scipy.spatial.transform import Rotation
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = sd.load(DATA / "foot_gx5" / "raw" / "SensorConnectData_31.csv")
+        tr = sd.track(rec, mode="foot")
+    t = np.asarray(rec.t)
+    cp_t = np.asarray(rec.truth.checkpoints.t)
+    cp = np.asarray(rec.truth.checkpoints.pos)[:, :2]
+    e = np.diff(np.r_[0, tr.zupt.astype(np.int8), 0])
+    a, b = np.flatnonzero(e == 1), np.flatnonzero(e == -1)
+
+    def stance(i):  # ours ending nearest GCP i's time (GCP times are stride ends)
+        j = int(np.argmin(np.abs(t[b - 1] - cp_t[i])))
+        assert t[a[j]] - 0.05 <= cp_t[i] <= t[b[j] - 1] + 0.05, (i, cp_t[i])
+        return a[j], b[j]
+
+    def open_loop(i):
+        (_, k0), (a1, b1) = stance(i), stance(i + 1)
+        k0, k1 = k0 - 1, (a1 + b1) // 2
+        ba = np.asarray(tr.meta["acc_bias"]).reshape(-1, 3)[k0 if np.ndim(tr.meta["acc_bias"])
+                                                               == 2 else 0]
+        bg = np.asarray(tr.meta["gyr_bias"]).reshape(-1, 3)[k0 if np.ndim(tr.meta["gyr_bias"])
+                                                               == 2 else 0]
+        r = Rotation.from_quat(np.asarray(tr.quat_wxyz)[k0, [1, 2, 3, 0]])
+        v, p = np.zeros(3), np.zeros(3)
+        for k in range(k0 + 1, k1 + 1):
+            dt = t[k] - t[k - 1]
+            f0 = r.apply(rec.acc[k] - ba)
+            r = r * Rotation.from_rotvec((rec.gyr[k] - bg) * dt)
+            an = 0.5 * (f0 + r.apply(rec.acc[k] - ba)) - [0.0, 0.0, tr.meta["g"]]
+            p += v * dt + 0.5 * an * dt * dt
+            v += an * dt
+        filt = np.linalg.norm(tr.pos[k1, :2] - tr.pos[k0, :2])
+        return np.linalg.norm(p[:2]), np.linalg.norm(v), filt, np.linalg.norm(cp[i + 1] - cp[i])
+
+    imu, v_end, filt, gcp = open_loop(30)
+    assert 0.6 < imu < 0.8 and v_end < 0.15 and abs(filt - imu) < 0.1, (imu, v_end, filt)
+    assert gcp > 1.25 and gcp - imu > 0.5, gcp
+    imu, v_end, filt, gcp = open_loop(28)
+    assert abs(imu - gcp) < 0.1 and v_end < 0.15 and abs(filt - gcp) < 0.1, (imu, gcp, filt)
+    # no pivot on the ground: stances 30 and 31 turn a few degrees about the vertical
+    for i in (30, 31):
+        s0, s1 = stance(i)
+        w_up = Rotation.from_quat(np.asarray(tr.quat_wxyz)[s0:s1][:, [1, 2, 3, 0]]).apply(
+            rec.gyr[s0:s1])[:, 2]
+        assert abs(np.degrees(np.sum(w_up * np.diff(t[s0:s1 + 1])))) < 5.0
