@@ -232,9 +232,10 @@ def yaw_drift():
 
 
 def test_magnetometer_heading_aid_and_its_disturbance_rejection(yaw_drift):
+    # HDE off: the square walk is rectilinear, and HDE alone would remove the drift.
     rec = yaw_drift
-    plain = sd.evaluate(sd.track(rec), rec, align="none").final_error
-    aided = sd.evaluate(sd.track(rec, use_mag=True), rec, align="none").final_error
+    plain = sd.evaluate(sd.track(rec, hde=False), rec, align="none").final_error
+    aided = sd.evaluate(sd.track(rec, use_mag=True, hde=False), rec, align="none").final_error
     assert aided < 0.6 * plain, (plain, aided)
     # A 25 µT disturbance (east, in ENU) over 15 s: norm +12 %, heading off by 45°.
     rec2 = rec.slice(0, len(rec))
@@ -242,16 +243,18 @@ def test_magnetometer_heading_aid_and_its_disturbance_rejection(yaw_drift):
     seg = slice(2000, 5000)
     rec2.mag[seg] += sd.rotations.quat_rotate(rec.truth.quat_wxyz[seg], np.array([25.0, 0, 0]),
                                               inverse=True)
-    rejected = sd.evaluate(sd.track(rec2, use_mag=True), rec2, align="none").final_error
-    trusted = sd.evaluate(sd.track(rec2, use_mag=True, mag_norm_tol=10.0, mag_dip_tol=3.0), rec2,
-                          align="none").final_error
+    rejected = sd.evaluate(sd.track(rec2, use_mag=True, hde=False), rec2, align="none").final_error
+    trusted = sd.evaluate(sd.track(rec2, use_mag=True, hde=False, mag_norm_tol=10.0,
+                                   mag_dip_tol=3.0), rec2, align="none").final_error
     assert rejected < 1.2 * aided and trusted > 3 * rejected, (rejected, trusted)
 
 
 def test_heuristic_drift_elimination_snaps_a_square_walk(yaw_drift):
     rec = yaw_drift
-    plain = sd.evaluate(sd.track(rec), rec, align="none")
-    hde = sd.evaluate(sd.track(rec, hde=True), rec, align="none")
+    plain = sd.evaluate(sd.track(rec, hde=False), rec, align="none")
+    # A 0.57 °/s bias from 3 s on, 35 s: too fast for the default's loose 7° per stride
+    # (test_nav_hde covers that); a tight 2° snaps it away.
+    hde = sd.evaluate(sd.track(rec, hde=True, hde_sigma=np.radians(2.0)), rec, align="none")
     assert hde.final_error < 0.3 * plain.final_error and hde.ate["rmse"] < 0.15
 
 

@@ -14,7 +14,9 @@ Modes:
   foot-mounted IMU (``strapdown_core::nav::eskf``): ZUPT and ZARU at every sample the
   detector calls still, accelerometer and gyroscope biases estimated, optional magnetometer
   heading aid with disturbance rejection (``use_mag=True``, 9-DoF only) and heuristic drift
-  elimination (``hde=True``: stride headings near a building axis are snapped to it).
+  elimination (HDE, on by default: on a walk whose straight strides run along four directions
+  90° apart, each straight stride's heading near a building axis is a soft heading
+  measurement; see :func:`rectilinear_strides`).
   Where the gyroscope sits at its measuring range (:func:`gyro_ranges`), the attitude is
   widened by ``gyr_clip_sigma`` per clipped sample, so the next stance levels it.
   Offline by default (``smooth=True``): each stance's position corrections are spread back
@@ -50,8 +52,8 @@ from .rotations import euler_to_quat
 from .trajectory import FLAG_NO_REST, FLAG_UNAIDED, Trajectory
 
 __all__ = ["MODES", "DetectorSettings", "FootSettings", "NavigationWarning",
-           "StrapdownSettings", "detect_zero_velocity", "gyro_ranges", "smooth_swings",
-           "track"]
+           "StrapdownSettings", "detect_zero_velocity", "gyro_ranges", "rectilinear_strides",
+           "smooth_swings", "track"]
 
 MODES = ("foot", "strapdown", "handheld")
 G0 = 9.80665
@@ -123,11 +125,18 @@ class FootSettings:
     ZUPT); ``init_*_sigma`` the initial 1-σ (m, m/s, rad, m/s², rad/s).
     ``use_mag``: magnetometer heading once per stance with ``mag_sigma`` rad, rejected when
     the field's norm deviates by more than ``mag_norm_tol`` (fraction) or its dip by more than
-    ``mag_dip_tol`` rad from the initial rest. ``hde``: heuristic drift elimination with
-    ``hde_sigma`` rad for strides (≥ ``hde_min_stride`` m) within ``hde_window`` rad of a
-    building axis (``hde_axis`` rad from east; None takes the first long stride) and, with
-    ``hde_straight``, continue the previous stride's direction (a straight stretch: a turn
-    passing an axis is not snapped; PyShoe with HDE 0.057 → 0.049 m).
+    ``mag_dip_tol`` rad from the initial rest. ``hde``: heuristic drift elimination — a
+    stride (≥ ``hde_min_stride`` m) within ``hde_window`` rad of a building axis
+    (``hde_axis`` rad from east; None takes the first long stride) is a heading measurement
+    with ``hde_sigma`` rad and, with ``hde_straight``, only when it continues the previous
+    stride's direction (a straight stretch: a turn passing an axis is not used). The noise is
+    loose (7°) on purpose: the drift HDE removes is the gyroscope's slow z bias, so many
+    strides must agree before the heading and, through its covariance, the bias move; with
+    2° each stride jerked the heading and the result swung with the window. HDE runs only on
+    a rectilinear walk: a first pass without it finds the straight strides
+    (:func:`rectilinear_strides`); with fewer than ``hde_min_strides`` of them, or their
+    headings not clustered on four directions 90° apart (resultant length of 4ψ below
+    ``hde_min_cluster``), the first pass is returned as it is. ``meta["hde"]`` says which.
     ``level_sigma`` m (0 = off), ``level_window`` m, ``level_slope``: the vertical channel's
     level-floor aid — a stance within ``level_window`` of the previous stance's height, or
     within ``level_slope`` × the horizontal distance from it (a floor or a ramp: fast strides
@@ -175,12 +184,14 @@ class FootSettings:
     mag_sigma: float = math.radians(5.0)
     mag_norm_tol: float = 0.05
     mag_dip_tol: float = math.radians(3.0)
-    hde: bool = False
-    hde_sigma: float = math.radians(2.0)
+    hde: bool = True
+    hde_sigma: float = math.radians(7.0)
     hde_window: float = math.radians(10.0)
     hde_axis: float | None = None
     hde_min_stride: float = 0.4
     hde_straight: bool = True
+    hde_min_strides: int = 10
+    hde_min_cluster: float = 0.8
     level_sigma: float = 0.01
     level_window: float = 0.05
     level_slope: float = 0.1
@@ -197,7 +208,7 @@ class FootSettings:
     def core_params(self, g: float, has_mag: bool) -> dict[str, float]:
         skip = {"detector", "g", "use_mag", "hde", "init_rest_s", "gyr_bias", "zupt_sigma",
                 "zero_velocity", "smooth", "gyr_clip_sigma",
-                "zupt_soft"}
+                "zupt_soft", "hde_min_strides", "hde_min_cluster"}
         d: dict[str, float] = {f.name: float(getattr(self, f.name) if getattr(self, f.name)
                                              is not None else math.nan)
                                for f in dataclasses.fields(self) if f.name not in skip}
@@ -523,10 +534,21 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
         warnings.warn(f"{src}: the gyroscope reaches its range on axis {axes}, first at "
                       f"sample {int(k[0])}; the attitude there is taken as uncertain by the "
                       "range (the rate it misses is unknown)", NavigationWarning, stacklevel=3)
-    out = _core.foot_ins(dt, np.ascontiguousarray(gyr), np.ascontiguousarray(acc),
-                         None if not use_mag else np.ascontiguousarray(mag), sigma,
-                         tuple(float(x) for x in q0), tuple(float(x) for x in bg0), mag_ref,
-                         params)
+    args = (dt, np.ascontiguousarray(gyr), np.ascontiguousarray(acc),
+            None if not use_mag else np.ascontiguousarray(mag), sigma,
+            tuple(float(x) for x in q0), tuple(float(x) for x in bg0), mag_ref)
+    hde_info: dict[str, Any] = dict(used=False)
+    if s.hde:
+        # First pass without HDE: is this walk rectilinear at all?
+        out = _core.foot_ins(*args, {**params, "hde_sigma": 0.0})
+        cl, axis, n_straight = rectilinear_strides(out["pos"], zv & ~held, s.hde_min_stride)
+        hde_info = dict(used=bool(n_straight >= s.hde_min_strides
+                                  and cl >= s.hde_min_cluster),
+                        cluster=cl, straight_strides=n_straight, axis=axis)
+        if hde_info["used"]:
+            out = _core.foot_ins(*args, params)
+    else:
+        out = _core.foot_ins(*args, params)
     flags = np.asarray(out["flags"], np.uint8) | flags_extra
     pos = out["pos"]
     if s.smooth:
@@ -536,7 +558,39 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
                       meta=dict(settings=s, g=g, gyr_bias=out["gyr_bias"],
                                 acc_bias=out["acc_bias"], yaw_std=out["yaw_std"],
                                 shoe_statistic=stat, initial_rest=rest, gyr_range=ranges,
-                                pos_causal=out["pos"]))
+                                pos_causal=out["pos"], hde=hde_info))
+
+
+def rectilinear_strides(pos: np.ndarray, zv: np.ndarray, min_stride: float = 0.4,
+                        straight_tol: float = math.radians(20.0)) -> tuple[float, float, int]:
+    """How well a walk's straight strides cluster on four directions 90° apart.
+
+    ``pos`` (N, 3) m ENU, ``zv`` (N,) bool stances. A stride is the horizontal displacement
+    between the ends of consecutive stances; it is straight when it and the stride before it
+    are both at least ``min_stride`` m and differ in heading by at most ``straight_tol`` rad.
+    Returns ``(cluster, axis, n)``: the length-weighted resultant length of ``4ψ`` over the
+    straight strides (1 = all on one set of axes, about 0 = directions spread evenly), the
+    axes' direction in rad from east in [−π/4, π/4) (NaN without straight strides) and the
+    number of straight strides. Corridors give 0.85–0.99 on the datasets (foot_gx5, x-io's
+    long loop); a walk that turns at arbitrary angles scores low.
+    """
+    zv = np.asarray(zv, bool)
+    e = np.diff(np.r_[0, zv.astype(np.int8), 0])
+    ends = np.flatnonzero(e == -1) - 1
+    d = np.diff(np.asarray(pos, float)[ends, :2], axis=0)
+    if len(d) < 2:
+        return 0.0, math.nan, 0
+    length = np.hypot(d[:, 0], d[:, 1])
+    psi = np.arctan2(d[:, 1], d[:, 0])
+    long = length >= min_stride
+    turn = np.abs(np.angle(np.exp(1j * np.diff(psi))))
+    straight = np.r_[False, (turn <= straight_tol) & long[1:] & long[:-1]]
+    n = int(straight.sum())
+    if n == 0:
+        return 0.0, math.nan, 0
+    w = length[straight]
+    z = np.sum(w * np.exp(4j * psi[straight])) / w.sum()
+    return float(abs(z)), float(np.angle(z) / 4), n
 
 
 def smooth_swings(t: np.ndarray, pos: np.ndarray, vel: np.ndarray, zv: np.ndarray,
