@@ -57,12 +57,14 @@ DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
 CONFIGS = {
     "foot, adaptive detector (default)": dict(mode="foot"),
+    "foot, no HDE (hde=False)": dict(mode="foot", hde=False),
+    "foot, round-8 HDE (2°, ungated)": dict(mode="foot", hde_sigma=math.radians(2.0),
+                                            hde_min_cluster=0.0, hde_min_strides=0),
     "foot, causal (smooth=False)": dict(mode="foot", smooth=False),
     "foot, no gyro clip model": dict(mode="foot", gyr_clip_sigma=None),
     "foot, no extra-stance removal": dict(mode="foot", detector=nv.DetectorSettings(
         extra_gap=0.0)),
     "foot, plain ZUPT (pivot height 0)": dict(mode="foot", zupt_pivot_height=0.0),
-    "foot + HDE (hde=True)": dict(mode="foot", hde=True),
     "foot, SHOE fixed γ=3e5": dict(mode="foot", detector=nv.DetectorSettings(
         method="shoe", gamma_lo=3e5)),
     "strapdown eq 3.1-3.5": dict(mode="strapdown"),
@@ -226,6 +228,15 @@ NEIGHBOURS = {
     "plain ZUPT (zupt_pivot_height=0)": dict(zupt_pivot_height=0.0),
     "zupt_pivot_height 0.03 m": dict(zupt_pivot_height=0.03),
     "zupt_pivot_height 0.08 m": dict(zupt_pivot_height=0.08),
+    "no HDE (hde=False)": dict(hde=False),
+    **{f"hde_window {w}°": dict(hde_window=math.radians(w)) for w in (4, 6, 8, 15)},
+    **{f"hde_sigma {g}°": dict(hde_sigma=math.radians(g)) for g in (2, 3, 5, 10)},
+    "hde_straight=False": dict(hde_straight=False),
+    "hde_min_stride 0.6 m": dict(hde_min_stride=0.6),
+    "hde_min_cluster 0.9": dict(hde_min_cluster=0.9),
+    **{f"round-8 HDE (2°, ungated), window {w}°": dict(
+        hde_sigma=math.radians(2.0), hde_min_cluster=0.0, hde_min_strides=0,
+        hde_window=math.radians(w)) for w in (4, 6, 8, 10)},
 }
 
 
