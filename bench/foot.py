@@ -59,7 +59,8 @@ CONFIGS = {
     "foot, adaptive detector (default)": dict(mode="foot"),
     "foot, no HDE (hde=False)": dict(mode="foot", hde=False),
     "foot, round-8 HDE (2°, ungated)": dict(mode="foot", hde_sigma=math.radians(2.0),
-                                            hde_min_cluster=0.0, hde_min_strides=0),
+                                            hde_min_cluster=0.0, hde_min_strides=0,
+                                            hde_turn_gain=0.0),
     "foot, causal (smooth=False)": dict(mode="foot", smooth=False),
     "foot, no gyro clip model": dict(mode="foot", gyr_clip_sigma=None),
     "foot, no extra-stance removal": dict(mode="foot", detector=nv.DetectorSettings(
@@ -230,13 +231,17 @@ NEIGHBOURS = {
     "zupt_pivot_height 0.08 m": dict(zupt_pivot_height=0.08),
     "no HDE (hde=False)": dict(hde=False),
     **{f"hde_window {w}°": dict(hde_window=math.radians(w)) for w in (4, 6, 8, 15)},
-    **{f"hde_sigma {g}°": dict(hde_sigma=math.radians(g)) for g in (2, 3, 5, 10)},
+    **{f"hde_sigma {g}°": dict(hde_sigma=math.radians(g)) for g in (2, 4, 5, 7)},
+    **{f"hde_turn_gain {k}": dict(hde_turn_gain=k) for k in (0, 1, 4)},
+    **{f"no turn gain, hde_sigma 7°, window {w}°": dict(
+        hde_turn_gain=0.0, hde_sigma=math.radians(7.0), hde_window=math.radians(w))
+       for w in (4, 6, 8, 10)},
     "hde_straight=False": dict(hde_straight=False),
     "hde_min_stride 0.6 m": dict(hde_min_stride=0.6),
     "hde_min_cluster 0.9": dict(hde_min_cluster=0.9),
     **{f"round-8 HDE (2°, ungated), window {w}°": dict(
         hde_sigma=math.radians(2.0), hde_min_cluster=0.0, hde_min_strides=0,
-        hde_window=math.radians(w)) for w in (4, 6, 8, 10)},
+        hde_turn_gain=0.0, hde_window=math.radians(w)) for w in (4, 6, 8, 10)},
 }
 
 

@@ -252,8 +252,8 @@ def test_magnetometer_heading_aid_and_its_disturbance_rejection(yaw_drift):
 def test_heuristic_drift_elimination_snaps_a_square_walk(yaw_drift):
     rec = yaw_drift
     plain = sd.evaluate(sd.track(rec, hde=False), rec, align="none")
-    # A 0.57 °/s bias from 3 s on, 35 s: too fast for the default's loose 7° per stride
-    # (test_nav_hde covers that); a tight 2° snaps it away.
+    # A 0.57 °/s bias from 3 s on, 35 s: the default (3°, more on bending strides) leaves
+    # 0.16 m of 0.59 m (test_nav_hde covers the default); a tight 2° snaps it away.
     hde = sd.evaluate(sd.track(rec, hde=True, hde_sigma=np.radians(2.0)), rec, align="none")
     assert hde.final_error < 0.3 * plain.final_error and hde.ate["rmse"] < 0.15
 

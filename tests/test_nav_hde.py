@@ -97,9 +97,9 @@ def test_hde_removes_a_gyro_z_bias_drift_on_a_corridor_walk():
     assert on.meta["hde"]["used"] and on.meta["hde"]["straight_strides"] >= 50
     e_off = sd.evaluate(off, rec, align="none")
     e_on = sd.evaluate(on, rec, align="none")
-    # Measured: final 0.24 → 0.10 m, ATE 0.13 → 0.08 m (a loose 7° per stride: partly).
-    assert e_on.final_error < 0.6 * e_off.final_error, (e_off.final_error, e_on.final_error)
-    assert e_on.ate["rmse"] < 0.8 * e_off.ate["rmse"]
+    # Measured: final 0.24 → 0.05 m, ATE 0.13 → 0.05 m.
+    assert e_on.final_error < 0.3 * e_off.final_error, (e_off.final_error, e_on.final_error)
+    assert e_on.ate["rmse"] < 0.5 * e_off.ate["rmse"], (e_off.ate, e_on.ate)
 
 
 def test_hde_stays_off_on_a_walk_in_random_directions_and_changes_nothing():

@@ -128,11 +128,11 @@ class FootSettings:
     ``mag_dip_tol`` rad from the initial rest. ``hde``: heuristic drift elimination — a
     stride (≥ ``hde_min_stride`` m) within ``hde_window`` rad of a building axis
     (``hde_axis`` rad from east; None takes the first long stride) is a heading measurement
-    with ``hde_sigma`` rad and, with ``hde_straight``, only when it continues the previous
-    stride's direction (a straight stretch: a turn passing an axis is not used). The noise is
-    loose (7°) on purpose: the drift HDE removes is the gyroscope's slow z bias, so many
-    strides must agree before the heading and, through its covariance, the bias move; with
-    2° each stride jerked the heading and the result swung with the window. HDE runs only on
+    with variance ``hde_sigma² + (hde_turn_gain · Δψ)²`` (Δψ rad: its turn from the previous
+    stride) and, with ``hde_straight``, only when it continues the previous stride's direction
+    (a straight stretch: a turn passing an axis is not used). A stride that bends says less
+    about the corridor: with a fixed 2° every stride near the window's edge pulled the heading
+    as hard as a straight one and the result swung with the window. HDE runs only on
     a rectilinear walk: a first pass without it finds the straight strides
     (:func:`rectilinear_strides`); with fewer than ``hde_min_strides`` of them, or their
     headings not clustered on four directions 90° apart (resultant length of 4ψ below
@@ -185,11 +185,12 @@ class FootSettings:
     mag_norm_tol: float = 0.05
     mag_dip_tol: float = math.radians(3.0)
     hde: bool = True
-    hde_sigma: float = math.radians(7.0)
+    hde_sigma: float = math.radians(3.0)
     hde_window: float = math.radians(10.0)
     hde_axis: float | None = None
     hde_min_stride: float = 0.4
     hde_straight: bool = True
+    hde_turn_gain: float = 2.0
     hde_min_strides: int = 10
     hde_min_cluster: float = 0.8
     level_sigma: float = 0.01

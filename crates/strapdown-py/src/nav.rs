@@ -66,7 +66,7 @@ fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
     })
 }
 
-const INS_KEYS: [&str; 35] = [
+const INS_KEYS: [&str; 36] = [
     "g",
     "acc_noise",
     "gyr_noise",
@@ -102,6 +102,7 @@ const INS_KEYS: [&str; 35] = [
     "gyr_range_z",
     "gyr_clip_sigma",
     "zupt_pivot_height",
+    "hde_turn_gain",
 ];
 
 fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
@@ -140,6 +141,7 @@ fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
         gyr_range: [v[30], v[31], v[32]],
         gyr_clip_sigma: v[33],
         zupt_pivot_height: v[34],
+        hde_turn_gain: v[35],
     })
 }
 

@@ -78,6 +78,9 @@ pub struct FootInsParams {
     /// HDE: snap only strides that continue the previous stride's direction (within twice
     /// `hde_window`): a straight stretch, not a turn passing an axis.
     pub hde_straight: bool,
+    /// HDE: the measurement's variance grows by `(hde_turn_gain · Δψ)²`, Δψ the turn from the
+    /// previous stride: a stride that bends is weaker evidence of the corridor's direction.
+    pub hde_turn_gain: f64,
     /// Level-floor aid: a stance whose height differs from the previous stance's by less than
     /// `level_window` m is pulled to it with `level_sigma` m (off when not positive). Stairs
     /// (0.15–0.2 m per stride) pass untouched.
@@ -133,6 +136,7 @@ impl Default for FootInsParams {
             hde_axis: f64::NAN,
             hde_min_stride: 0.4,
             hde_straight: true,
+            hde_turn_gain: 0.0,
             level_sigma: 0.0,
             level_window: 0.05,
             level_slope: 0.1,
@@ -515,11 +519,12 @@ impl FootIns {
                     // A stride in a turn can pass within the window of an axis: snap only
                     // on a straight stretch, this stride and the one before it both near
                     // the same axis direction.
-                    let straight = self
-                        .last_stride_heading
-                        .is_some_and(|h| wrap(psi - h).abs() <= 2.0 * s.hde_window);
+                    let turn = self.last_stride_heading.map(|h| wrap(psi - h).abs());
+                    let straight = turn.is_some_and(|t| t <= 2.0 * s.hde_window);
                     if d.abs() <= s.hde_window && (straight || !s.hde_straight) {
-                        self.update_direct(&[IT + 2], &[-d], &[s.hde_sigma.powi(2)]);
+                        let bend = s.hde_turn_gain * turn.unwrap_or(0.0);
+                        let var = s.hde_sigma.powi(2) + bend * bend;
+                        self.update_direct(&[IT + 2], &[-d], &[var]);
                     }
                     self.last_stride_heading = Some(psi);
                 }
@@ -775,6 +780,42 @@ mod tests {
             stride(&mut ins, 175.0).abs() > 1.0,
             "without the rule it is snapped"
         );
+    }
+
+    #[test]
+    fn hde_trusts_a_bending_stride_less_by_the_turn_gain() {
+        let sigma = 3.0_f64.to_radians();
+        let p = FootInsParams {
+            hde_sigma: sigma,
+            hde_axis: 0.0,
+            hde_turn_gain: 2.0,
+            ..FootInsParams::default()
+        };
+        // Two strides 5° off the axis: straight (both at 5°) or bending (0° then 5°).
+        let correction = |first_deg: f64| {
+            let mut ins = FootIns::new(p, [0.0; 3], quat::IDENTITY);
+            let p_yaw = 0.01;
+            ins.heading_aids(None);
+            let mut dyaw = 0.0;
+            for deg in [first_deg, 5.0] {
+                let (s, c) = f64::to_radians(deg).sin_cos();
+                ins.p = [ins.p[0] + 1.2 * c, ins.p[1] + 1.2 * s, 0.0];
+                ins.cov[IT + 2][IT + 2] = p_yaw;
+                let before = ins.yaw();
+                ins.heading_aids(None);
+                dyaw = ins.yaw() - before;
+            }
+            (dyaw, p_yaw)
+        };
+        // Scalar update: correction = −d · P / (P + R), R = σ² + (gain · turn)².
+        let d = 5.0_f64.to_radians();
+        let (straight, pv) = correction(5.0);
+        let r = sigma * sigma;
+        assert!((straight + d * pv / (pv + r)).abs() < 1e-9, "{straight}");
+        let (bent, _) = correction(0.0);
+        let r = sigma * sigma + (2.0 * d).powi(2);
+        assert!((bent + d * pv / (pv + r)).abs() < 1e-9, "{bent}");
+        assert!(bent.abs() < straight.abs());
     }
 
     #[test]
