@@ -18,8 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--detector", choices=("adaptive", "shoe"), default="adaptive",
                    help="zero-velocity detector for --mode foot (default: adaptive)")
     p.add_argument("--mag", action="store_true", help="aid heading with the magnetometer")
-    p.add_argument("--hde", action="store_true", help="heuristic drift elimination "
-                   "(building-aligned headings)")
+    p.add_argument("--no-hde", dest="hde", action="store_false",
+                   help="switch off heuristic drift elimination (building-aligned stride "
+                   "headings; on by default, and it turns itself off on walks whose straight "
+                   "strides do not lie on a grid)")
     p.add_argument("-o", "--output", help="TUM trajectory to write (t x y z qx qy qz qw)")
     p.add_argument("--plot", nargs="?", const="", metavar="PNG",
                    help="write a top-view/height plot (default name <file>.track.png)")
