@@ -92,6 +92,38 @@ def test_adaptive_detector_follows_a_high_stance_floor():
     assert za[stance].mean() > 0.7 and za[~stance].mean() < 0.05
 
 
+def test_rests_left_out_of_the_floor_keep_the_last_stance_before_a_long_rest():
+    # Strides of 0.7 s, then a last stance a little less still than the others (a foot coming
+    # to a stop) that runs into a 4 s rest at sensor-noise level. The per-sample floor median
+    # is filled by the rest and loses that stance; with rests left out (rest_s) it is whole.
+    rate = 200.0
+    n_gait, n_rest = 1295, 800
+    t = np.arange(n_gait + n_rest) / rate
+    phase = (t % 0.7) / 0.7
+    stance = phase < 0.25
+    last = (t >= 6.3) & (t < 6.3 + 0.25 * 0.7)
+    rest = t >= 6.3 + 0.25 * 0.7
+    stance[rest] = True
+    rng = np.random.default_rng(1)
+    scale = np.where(stance, np.where(last, 0.45, 0.3), 2.4)
+    scale[rest] = 0.002
+    gyr = scale[:, None] * rng.standard_normal((len(t), 3)) * 0.6
+    acc = np.tile([0.0, 0.0, 9.81], (len(t), 1)) + scale[:, None] * \
+        rng.standard_normal((len(t), 3)) * 0.3
+    rec = sd.Recording(t=t, gyr=gyr, acc=acc)
+    core = last & (t > 6.3 + 0.02) & (t < 6.3 + 0.25 * 0.7 - 0.02)
+    off, stat = nv.detect_zero_velocity(rec, nv.DetectorSettings(), g=9.81)
+    on, _ = nv.detect_zero_velocity(rec, nv.DetectorSettings(rest_s=0.5), g=9.81)
+    # The fixture: the last stance sits above the rest-lowered threshold and within ratio of
+    # the gait's stances.
+    assert np.median(stat[core]) > 10 * 10 * np.median(stat[rest])
+    assert off[core].mean() < 0.5
+    assert on[core].all(), on[core].mean()
+    assert on[rest & (t < t[-1] - 0.05)].all()
+    swing = ~stance & (t < 6.3)
+    assert not (on & swing & (phase > 0.35) & (phase < 0.9)).any()
+
+
 def test_strapdown_mode_is_exact_without_the_centripetal_term_and_drifts_with_a_filter(ideal):
     g = ideal.truth.extra["g"]
     q = ideal.truth.quat_wxyz

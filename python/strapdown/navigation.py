@@ -100,6 +100,7 @@ class DetectorSettings:
     trim_s: float = 0.01
     recover_gap: float = 1.6
     min_swing_s: float = 0.2
+    rest_s: float = 0.0
     extra_gap: float = 1.25
 
     def core_params(self, g: float) -> dict[str, float]:

@@ -33,7 +33,7 @@ fn take(d: &Bound<'_, PyDict>, expected: &[&str], what: &str) -> PyResult<Vec<f6
         .collect()
 }
 
-const DET_KEYS: [&str; 12] = [
+const DET_KEYS: [&str; 13] = [
     "window_s",
     "sigma_a",
     "sigma_w",
@@ -46,6 +46,7 @@ const DET_KEYS: [&str; 12] = [
     "min_run_s",
     "recover_gap",
     "min_swing_s",
+    "rest_s",
 ];
 
 fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
@@ -63,6 +64,7 @@ fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
         min_run_s: v[9],
         recover_gap: v[10],
         min_swing_s: v[11],
+        rest_s: v[12],
     })
 }
 

@@ -60,6 +60,9 @@ pub struct DetectorParams {
     pub recover_gap: f64,
     /// Adaptive: stance runs closer than this, s, are one foot-down event.
     pub min_swing_s: f64,
+    /// Adaptive: foot-down events longer than this, s, are rests and do not set the floor of
+    /// the gait next to them (0 = off).
+    pub rest_s: f64,
 }
 
 impl Default for DetectorParams {
@@ -77,6 +80,7 @@ impl Default for DetectorParams {
             min_run_s: 0.0,
             recover_gap: 1.6,
             min_swing_s: 0.2,
+            rest_s: 0.0,
         }
     }
 }
@@ -215,36 +219,103 @@ fn running_median(x: &[f64], half: usize, step: usize) -> Vec<f64> {
     out
 }
 
-/// The adaptive detector (module docs).
-pub fn adaptive_zv(stat: &[f64], dt: f64, p: &DetectorParams) -> Vec<bool> {
-    let half = ((p.floor_window_s / dt).round() as usize).max(1);
-    let mut floor = sliding_min(stat, half);
-    if p.floor_median_s > 0.0 {
-        // A single stance's floor can dip far below the gait's typical one (a pause, a
-        // scuff); the median over a few strides is the level this gait really reaches.
-        let mhalf = ((p.floor_median_s / dt).round() as usize).max(1);
-        let step = ((0.02 / dt).round() as usize).max(1);
-        floor = running_median(&floor, mhalf, step);
-    }
-    let neg: Vec<f64> = stat.iter().map(|&s| -s).collect();
-    let peak: Vec<f64> = sliding_min(&neg, half).iter().map(|&m| -m).collect();
+/// Zero velocity where the statistic is clearly still, or near this gait's `floor` and a
+/// gait cycle (`peak` ≥ ratio² × floor) or a noisy rest is in the window.
+fn classify(stat: &[f64], floor: &[f64], peak: &[f64], p: &DetectorParams) -> Vec<bool> {
     let contrast = p.ratio * p.ratio;
-    let mut zv: Vec<bool> = stat
-        .iter()
-        .zip(floor.iter().zip(&peak))
+    stat.iter()
+        .zip(floor.iter().zip(peak))
         .map(|(&s, (&f, &m))| {
             // Without a gait cycle in the window it is a rest or a steady turn: a rest of a
             // noisy sensor sits within `ratio` of `gamma_lo`, a turn far above it.
             let cycle_or_rest = m > contrast * f || s < p.ratio * p.gamma_lo;
             s < p.gamma_lo || (s < p.gamma_hi && s < p.ratio * f && cycle_or_rest)
         })
-        .collect();
-    let min_len = (p.min_run_s / dt).round() as usize;
-    drop_short_runs(&mut zv, min_len);
-    if p.recover_gap > 0.0 {
-        recover_missed(&mut zv, stat, dt, p, min_len.max(1));
+        .collect()
+}
+
+/// Stance runs closer than `min_swing` samples merged into foot-down events `(start, stop)`.
+fn foot_down_events(zv: &[bool], min_swing: usize) -> Vec<(usize, usize)> {
+    let mut ev: Vec<(usize, usize)> = Vec::new();
+    for (a, b) in runs(zv) {
+        match ev.last_mut() {
+            Some(last) if a - last.1 < min_swing => last.1 = b,
+            _ => ev.push((a, b)),
+        }
     }
-    zv
+    ev
+}
+
+/// The adaptive detector (module docs).
+pub fn adaptive_zv(stat: &[f64], dt: f64, p: &DetectorParams) -> Vec<bool> {
+    let half = ((p.floor_window_s / dt).round() as usize).max(1);
+    let floor_of = |x: &[f64]| {
+        let f = sliding_min(x, half);
+        if p.floor_median_s > 0.0 {
+            // A single stance's floor can dip far below the gait's typical one (a pause, a
+            // scuff); the median over a few strides is the level this gait really reaches.
+            let mhalf = ((p.floor_median_s / dt).round() as usize).max(1);
+            let step = ((0.02 / dt).round() as usize).max(1);
+            running_median(&f, mhalf, step)
+        } else {
+            f
+        }
+    };
+    let floor = floor_of(stat);
+    let neg: Vec<f64> = stat.iter().map(|&s| -s).collect();
+    let peak: Vec<f64> = sliding_min(&neg, half).iter().map(|&m| -m).collect();
+    let min_len = (p.min_run_s / dt).round() as usize;
+    let pass = |floor: &[f64]| {
+        let mut zv = classify(stat, floor, &peak, p);
+        drop_short_runs(&mut zv, min_len);
+        if p.recover_gap > 0.0 {
+            recover_missed(&mut zv, stat, dt, p, min_len.max(1));
+        }
+        zv
+    };
+    let zv = pass(&floor);
+    if p.rest_s.is_nan() || p.rest_s <= 0.0 {
+        return zv;
+    }
+    // A rest sits an order of magnitude or more below a walking stance (sensor noise only)
+    // and, lasting long, fills the running median: the last strides before it and the first
+    // after it got the rest's floor and lost most of their stance. The rest is left out of
+    // the floor; where nothing else is near, the floor is the one it had.
+    let rest_len = (p.rest_s / dt).round() as usize;
+    let mut masked = stat.to_vec();
+    let mut any = false;
+    for (a, b) in foot_down_events(&zv, (p.min_swing_s / dt).round() as usize) {
+        if b - a > rest_len {
+            masked[a..b].iter_mut().for_each(|x| *x = f64::NAN);
+            any = true;
+        }
+    }
+    if !any {
+        return zv;
+    }
+    // NaN is skipped by the median but not by the minimum: mark it +∞ there.
+    let inf: Vec<f64> = masked
+        .iter()
+        .map(|&x| if x.is_nan() { f64::INFINITY } else { x })
+        .collect();
+    let f = sliding_min(&inf, half);
+    let f: Vec<f64> = f
+        .into_iter()
+        .map(|x| if x.is_finite() { x } else { f64::NAN })
+        .collect();
+    let f = if p.floor_median_s > 0.0 {
+        let mhalf = ((p.floor_median_s / dt).round() as usize).max(1);
+        let step = ((0.02 / dt).round() as usize).max(1);
+        running_median(&f, mhalf, step)
+    } else {
+        f
+    };
+    let floor2: Vec<f64> = f
+        .iter()
+        .zip(&floor)
+        .map(|(&a, &b)| if a.is_nan() { b } else { a })
+        .collect();
+    pass(&floor2)
 }
 
 /// `(start, stop)` of every `true` run.
@@ -280,14 +351,7 @@ fn finite_max(x: &[f64]) -> f64 {
 /// Missed-stance recovery (module docs): marks the core of each recovered stance in `zv`.
 fn recover_missed(zv: &mut [bool], stat: &[f64], dt: f64, p: &DetectorParams, min_len: usize) {
     const NEIGHBOURS: usize = 4;
-    let min_swing = (p.min_swing_s / dt).round() as usize;
-    let mut ev: Vec<(usize, usize)> = Vec::new();
-    for (a, b) in runs(zv) {
-        match ev.last_mut() {
-            Some(last) if a - last.1 < min_swing => last.1 = b,
-            _ => ev.push((a, b)),
-        }
-    }
+    let ev = foot_down_events(zv, (p.min_swing_s / dt).round() as usize);
     if ev.len() < 4 {
         return;
     }
@@ -457,6 +521,47 @@ mod tests {
         // Its whole 100 ms core, nothing of the swing around it.
         let n = zv[missed - 40..missed + 40].iter().filter(|&&z| z).count();
         assert_eq!(n, (0.1 / dt) as usize);
+    }
+
+    /// Ten strides of 1.1 s at 200 Hz (swing 1e7, 0.25 s stances at 1e4), then a last
+    /// stance less still than the others (5e4: a foot slowing to a stop, within `ratio` of the
+    /// gait's floor) that runs straight into a 5 s rest at sensor-noise level (3e2).
+    fn gait_into_rest(dt: f64) -> (Vec<f64>, usize, usize) {
+        let period = (1.1 / dt) as usize;
+        let stance = (0.25 / dt) as usize;
+        let mut stat = vec![1e7; 11 * period + (5.0 / dt) as usize];
+        for s in 0..10 {
+            stat[s * period..s * period + stance].fill(1e4);
+        }
+        let last = 10 * period;
+        stat[last..last + stance].fill(5e4);
+        stat[last + stance..].fill(3e2);
+        (stat, last, last + stance)
+    }
+
+    #[test]
+    fn the_last_stance_before_a_long_rest_is_detected_in_full_with_rests_left_out() {
+        let dt = 0.005;
+        let (stat, a, b) = gait_into_rest(dt);
+        let off = DetectorParams {
+            min_run_s: 0.03,
+            ..DetectorParams::default()
+        };
+        // The per-sample median is filled by the rest: its floor, 3e2, sets a threshold of
+        // 3e3 and the stance at 5e4 is lost.
+        let zv = adaptive_zv(&stat, dt, &off);
+        assert!(zv[a..b].iter().filter(|&&z| z).count() < (b - a) / 2);
+        let on = DetectorParams { rest_s: 0.5, ..off };
+        let zv = adaptive_zv(&stat, dt, &on);
+        assert!(zv[a..b].iter().all(|&z| z), "last stance cut short");
+        assert!(zv[b..].iter().all(|&z| z), "the rest itself is still");
+        // The swing before it stays a swing; the ordinary stances are untouched.
+        assert!(!zv[a - 10]);
+        let period = (1.1 / dt) as usize;
+        assert!(zv[5 * period..5 * period + (0.25 / dt) as usize]
+            .iter()
+            .all(|&z| z));
+        assert!(!zv[5 * period + (0.5 / dt) as usize]);
     }
 
     #[test]
