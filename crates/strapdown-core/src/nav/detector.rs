@@ -28,6 +28,11 @@
 //! below `gamma_hi`, within `ratio` of the neighbouring events' lowest values (a stance of this
 //! gait), and the swing on both sides rises `ratio^1.5` above it (a dip between swings, not a
 //! slow swing); its core, the samples within `√ratio` of that minimum, becomes zero velocity.
+//!
+//! Rests left out of the floor (adaptive, `rest_s > 0`; off by default): foot-down events
+//! longer than `rest_s` are rests, and a second pass takes the floor without them. It keeps
+//! the last stance before a rest whole but lets a foot's first motion after one pass as a
+//! stance; on the bench it cost more than it gained (docs/navigation.md).
 
 // Index loops mirror the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
