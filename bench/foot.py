@@ -224,7 +224,7 @@ NEIGHBOURS = {
     "detector ratio 9": dict(detector=nv.DetectorSettings(ratio=9.0)),
     "detector ratio 11": dict(detector=nv.DetectorSettings(ratio=11.0)),
     **{f"rests left out of the floor, rest_s {r} s": dict(detector=nv.DetectorSettings(rest_s=r))
-       for r in (0.5, 1.0, 2.0)},
+       for r in (0.5, 1.0, 2.0, 4.0)},
     "no gyro clip model (gyr_clip_sigma=None)": dict(gyr_clip_sigma=None),
     "gyr_clip_sigma 2 rad/s": dict(gyr_clip_sigma=2.0),
     "gyr_clip_sigma 5 rad/s": dict(gyr_clip_sigma=5.0),

@@ -84,9 +84,9 @@ class DetectorSettings:
     splits what is, end of the previous event to start of the next, less than ``extra_gap``
     local swings is a mid-swing dip and is dropped (:func:`_drop_extra_stances`). ``rest_s``
     (adaptive; 0 = off, the default): foot-down events longer than this, s, are rests and a
-    second pass leaves them out of the floor (keeps the last stance before a rest whole, but
-    lets a foot's first motion after a rest pass as stance: see docs/navigation.md). ``g``
-    m/s²: None uses the recording's rest.
+    second pass leaves each out of the floor of the gait arriving at it (keeps the last
+    stance before a rest whole; measured in docs/navigation.md, not adopted). ``g`` m/s²:
+    None uses the recording's rest.
     """
 
     method: str = "adaptive"

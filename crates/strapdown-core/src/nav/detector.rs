@@ -30,9 +30,10 @@
 //! slow swing); its core, the samples within `√ratio` of that minimum, becomes zero velocity.
 //!
 //! Rests left out of the floor (adaptive, `rest_s > 0`; off by default): foot-down events
-//! longer than `rest_s` are rests, and a second pass takes the floor without them. It keeps
-//! the last stance before a rest whole but lets a foot's first motion after one pass as a
-//! stance; on the bench it cost more than it gained (docs/navigation.md).
+//! longer than `rest_s` are rests, and a second pass takes the floor of the samples before
+//! each rest without it (the gait arriving at a rest, not the gait leaving it). It keeps the
+//! last stance before a rest whole; on the bench it helped x-io, left foot_gx5 alone and
+//! cost PyShoe (docs/navigation.md), so it stays off.
 
 // Index loops mirror the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
@@ -66,7 +67,7 @@ pub struct DetectorParams {
     /// Adaptive: stance runs closer than this, s, are one foot-down event.
     pub min_swing_s: f64,
     /// Adaptive: foot-down events longer than this, s, are rests and do not set the floor of
-    /// the gait next to them (0 = off).
+    /// the gait that runs into them (0 = off).
     pub rest_s: f64,
 }
 
@@ -283,43 +284,47 @@ pub fn adaptive_zv(stat: &[f64], dt: f64, p: &DetectorParams) -> Vec<bool> {
         return zv;
     }
     // A rest sits an order of magnitude or more below a walking stance (sensor noise only)
-    // and, lasting long, fills the running median: the last strides before it and the first
-    // after it got the rest's floor and lost most of their stance. The rest is left out of
-    // the floor; where nothing else is near, the floor is the one it had.
+    // and, lasting long, fills the running median: the last strides before it got the rest's
+    // floor and lost most of their stance. The rest is left out of the floor of the gait
+    // that runs into it, not of the gait that leaves it: a foot's first motion after a rest
+    // (heel-off) sits between the rest's level and the swing's and under the gait's
+    // threshold would pass as stance (symmetric version: foot_gx5 walk 35 0.76 → 2.34 %).
+    // Where nothing else is within reach, the floor is the one it had.
     let rest_len = (p.rest_s / dt).round() as usize;
-    let mut masked = stat.to_vec();
-    let mut any = false;
+    let mhalf = ((p.floor_median_s / dt).round() as usize).max(1);
+    let step = ((0.02 / dt).round() as usize).max(1);
+    let reach = mhalf + half;
+    let n = stat.len();
+    let mut floor2 = floor.clone();
+    let mut prev_end = 0;
     for (a, b) in foot_down_events(&zv, (p.min_swing_s / dt).round() as usize) {
-        if b - a > rest_len {
-            masked[a..b].iter_mut().for_each(|x| *x = f64::NAN);
-            any = true;
+        if b - a <= rest_len {
+            continue;
+        }
+        let lo = a.saturating_sub(reach).max(prev_end);
+        prev_end = b;
+        if lo >= a {
+            continue;
+        }
+        let s0 = lo.saturating_sub(reach);
+        let e0 = (a + reach).min(b).min(n);
+        let mut x = stat[s0..e0].to_vec();
+        x[a - s0..].iter_mut().for_each(|v| *v = f64::INFINITY);
+        let f: Vec<f64> = sliding_min(&x, half)
+            .into_iter()
+            .map(|v| if v.is_finite() { v } else { f64::NAN })
+            .collect();
+        let f = if p.floor_median_s > 0.0 {
+            running_median(&f, mhalf, step)
+        } else {
+            f
+        };
+        for k in lo..a {
+            if !f[k - s0].is_nan() {
+                floor2[k] = f[k - s0];
+            }
         }
     }
-    if !any {
-        return zv;
-    }
-    // NaN is skipped by the median but not by the minimum: mark it +∞ there.
-    let inf: Vec<f64> = masked
-        .iter()
-        .map(|&x| if x.is_nan() { f64::INFINITY } else { x })
-        .collect();
-    let f = sliding_min(&inf, half);
-    let f: Vec<f64> = f
-        .into_iter()
-        .map(|x| if x.is_finite() { x } else { f64::NAN })
-        .collect();
-    let f = if p.floor_median_s > 0.0 {
-        let mhalf = ((p.floor_median_s / dt).round() as usize).max(1);
-        let step = ((0.02 / dt).round() as usize).max(1);
-        running_median(&f, mhalf, step)
-    } else {
-        f
-    };
-    let floor2: Vec<f64> = f
-        .iter()
-        .zip(&floor)
-        .map(|(&a, &b)| if a.is_nan() { b } else { a })
-        .collect();
     pass(&floor2)
 }
 
