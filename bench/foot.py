@@ -100,8 +100,12 @@ def fmt(x: float) -> str:
 
 
 def progress(i: int, n: int, what: str) -> None:
-    bar = "#" * int(30 * i / n)
-    print(f"\r[{bar:<30}] {i}/{n} {what[:40]:<40}", end="", file=sys.stderr, flush=True)
+    # Redrawn in place on a terminal; in a log (CI, a pipe) only every tenth step, one per line.
+    if sys.stderr.isatty():
+        bar = "#" * int(30 * i / n)
+        print(f"\r[{bar:<30}] {i}/{n} {what[:40]:<40}", end="", file=sys.stderr, flush=True)
+    elif i == n or i % max(1, n // 10) == 0:
+        print(f"{i}/{n} {what}", file=sys.stderr, flush=True)
 
 
 def horizontal_error_at(tr, rec, times) -> list[float]:
