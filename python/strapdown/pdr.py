@@ -941,9 +941,8 @@ def plot_handheld(result: HandheldResult, path, rec: Recording | None = None, *,
                   title: str = ""):
     """Top view (track, steps, checkpoints with their errors when ``rec`` has them) and
     height/floor over time, as one PNG at ``path``. Returns the path."""
-    from pathlib import Path
 
-    from .plots import _pyplot
+    from .plots import _pyplot, _save
 
     plt = _pyplot()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.5),
@@ -994,10 +993,4 @@ def plot_handheld(result: HandheldResult, path, rec: Recording | None = None, *,
     bx.set_xlabel("time s")
     bx.set_title("height and floor (relative to the start)")
     bx.legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path, title)

@@ -17,6 +17,17 @@ def _pyplot():
     return plt
 
 
+def _save(fig, path: str | Path, title: str | None = None) -> Path:
+    """Title, tight layout, PNG at 110 dpi, figure closed (the one way our plots are written)."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    _pyplot().close(fig)
+    return out
+
+
 def _spans(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
     """(start, end) times of the runs where ``mask`` is true."""
     m = np.concatenate([[False], np.asarray(mask, bool), [False]])
@@ -69,10 +80,4 @@ def plot_orientation(
             axes[3].legend(loc="upper right", fontsize=8)
     axes[0].legend(loc="upper right", fontsize=8, ncol=min(len(euler_deg) + len(shade or {}), 5))
     axes[-1].set_xlabel("time (s)")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, title)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plots import _pyplot
+from .plots import _pyplot, _save
 
 __all__ = ["plot_trajectory"]
 
@@ -65,8 +65,4 @@ def plot_trajectory(t: np.ndarray, pos: Mapping[str, np.ndarray], path: str | Pa
         ax_e.set_xlabel("time (s)")
         ax_e.set_ylabel("position error (m)")
         ax_e.grid(alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
