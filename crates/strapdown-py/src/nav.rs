@@ -205,11 +205,14 @@ fn position_fixes(
 /// 2 = horizontal, 3 = all) after the step of its sample, and the dict also holds
 /// fix_innovation and fix_innovation_var (M, 3), NaN where not observed or not applied, and
 /// fix_correction (M, 3), the position change each fix made, m. `fix_lever` (3,) m, sensor
-/// frame: the fixes measure the point `p + R(q) fix_lever` (default: the IMU).
+/// frame: the fixes measure the point `p + R(q) fix_lever` (default: the IMU). `fix_gate`:
+/// a fix whose normalised innovation squared exceeds it is not applied (None: no gate), unless
+/// the `fix_gate_max_rejects` fixes before it were all rejected; the dict then also holds
+/// fix_nis (M,), fix_rejected and fix_forced (M,) bool (forced: applied by that rule).
 #[pyfunction]
 #[pyo3(signature = (dt, gyr, acc, mag, zupt_sigma, q0, gyr_bias0, mag_ref, params,
                     fix_index=None, fix_pos=None, fix_sigma=None, fix_dims=3,
-                    fix_lever=None))]
+                    fix_lever=None, fix_gate=None, fix_gate_max_rejects=3))]
 #[allow(clippy::too_many_arguments)]
 fn foot_ins<'py>(
     py: Python<'py>,
@@ -227,6 +230,8 @@ fn foot_ins<'py>(
     fix_sigma: Option<PyReadonlyArray1<'_, f64>>,
     fix_dims: usize,
     fix_lever: Option<[f64; 3]>,
+    fix_gate: Option<f64>,
+    fix_gate_max_rejects: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = ins_params(params)?;
     let dt = slice1(&dt);
@@ -253,6 +258,18 @@ fn foot_ins<'py>(
              the point the fixes measure)"
         )));
     }
+    let gate = match fix_gate {
+        None => eskf::FixGate::OFF,
+        Some(g) if g > 0.0 => eskf::FixGate {
+            threshold: g,
+            max_rejects: fix_gate_max_rejects,
+        },
+        Some(g) => {
+            return Err(PyValueError::new_err(format!(
+                "fix_gate {g}: expected a chi-square threshold > 0 (inf: no gate) or None"
+            )))
+        }
+    };
     let fixes = match (&fix_index, &fix_pos, &fix_sigma) {
         (None, None, None) => None,
         (Some(i), Some(p), Some(s)) => Some(position_fixes(n, i, p, s, fix_dims, lever)?),
@@ -273,7 +290,7 @@ fn foot_ins<'py>(
             // The plain loop when there are no fixes: the kernel's speed and output unchanged.
             None => (eskf::run(&mut ins, &dt, &gyr, &acc, mag, &zv), None),
             Some(f) => {
-                let (o, r) = eskf::run_with_fixes(&mut ins, &dt, &gyr, &acc, mag, &zv, f);
+                let (o, r) = eskf::run_with_fixes(&mut ins, &dt, &gyr, &acc, mag, &zv, f, &gate);
                 (o, Some(r))
             }
         }
@@ -283,6 +300,9 @@ fn foot_ins<'py>(
         d.set_item("fix_innovation", to_py2_by(py, r, |x| x.innovation))?;
         d.set_item("fix_innovation_var", to_py2_by(py, r, |x| x.innovation_var))?;
         d.set_item("fix_correction", to_py2_by(py, r, |x| x.correction))?;
+        d.set_item("fix_nis", to_py1_by(py, r, |x| x.nis))?;
+        d.set_item("fix_rejected", to_py1_by(py, r, |x| x.rejected))?;
+        d.set_item("fix_forced", to_py1_by(py, r, |x| x.forced))?;
     }
     d.set_item("pos", to_py2_by(py, &out, |s| s.pos))?;
     d.set_item("vel", to_py2_by(py, &out, |s| s.vel))?;

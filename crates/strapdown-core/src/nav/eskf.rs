@@ -578,11 +578,7 @@ impl FootIns {
         {
             return None;
         }
-        let mut res = FixResult {
-            innovation: [f64::NAN; 3],
-            innovation_var: [f64::NAN; 3],
-            correction: [0.0; 3],
-        };
+        let mut res = FixResult::SKIPPED;
         let var = sigma * sigma;
         let before = self.p;
         let ok = if lever.iter().all(|&x| x == 0.0) {
@@ -612,6 +608,55 @@ impl FootIns {
         };
         res.correction = std::array::from_fn(|i| self.p[i] - before[i]);
         ok.then_some(res)
+    }
+
+    /// The innovation `ν = pos − (p + R l)` and its covariance `S = H P Hᵀ + σ² I` over the
+    /// first `dims` axes, before any update (what [`Self::position_fix`] would use), or `None`
+    /// when the fix is not usable.
+    pub fn fix_innovation(
+        &self,
+        pos: &Vec3,
+        sigma: f64,
+        dims: usize,
+        lever: &Vec3,
+    ) -> Option<(Vec3, [[f64; 3]; 3])> {
+        let dims = dims.clamp(1, 3);
+        if !(sigma.is_finite()
+            && sigma > 0.0
+            && pos[..dims].iter().all(|x| x.is_finite())
+            && lever.iter().all(|x| x.is_finite()))
+        {
+            return None;
+        }
+        let pred = self.fix_point(lever);
+        let h = self.fix_jacobian(lever);
+        let mut nu = [f64::NAN; 3];
+        let mut s = [[0.0; 3]; 3];
+        for r in 0..dims {
+            nu[r] = pos[r] - pred[r];
+            for c in 0..dims {
+                s[r][c] = (0..N)
+                    .map(|i| h[r][i] * (0..N).map(|j| self.cov[i][j] * h[c][j]).sum::<f64>())
+                    .sum();
+            }
+            s[r][r] += sigma * sigma;
+        }
+        Some((nu, s))
+    }
+
+    /// Normalised innovation squared `νᵀ S⁻¹ ν` of a fix (see [`Self::fix_innovation`]);
+    /// `None` when the fix is not usable or `S` is singular.
+    pub fn fix_nis(&self, pos: &Vec3, sigma: f64, dims: usize, lever: &Vec3) -> Option<f64> {
+        let dims = dims.clamp(1, 3);
+        let (nu, s) = self.fix_innovation(pos, sigma, dims, lever)?;
+        let si = inv_small(&s, dims)?;
+        let mut nis = 0.0;
+        for r in 0..dims {
+            for c in 0..dims {
+                nis += nu[r] * si[r][c] * nu[c];
+            }
+        }
+        Some(nis)
     }
 
     /// Navigation-frame position of the point `lever` (m, sensor frame) fixed to the IMU's
@@ -710,13 +755,54 @@ pub struct PositionFix {
 }
 
 /// What one position fix did: innovation `z − p` (m) and its variance `P + σ²` (m²) per
-/// axis, NaN on axes not observed (all NaN when the fix was not applied), and the correction
-/// it made to the position, m (also on unobserved axes, through their correlations).
+/// axis, NaN on axes not observed (all NaN when the fix was not usable), and the correction
+/// it made to the position, m (also on unobserved axes, through their correlations; zero when
+/// rejected). `nis` is the normalised innovation squared `νᵀ S⁻¹ ν` over the observed axes
+/// (NaN when not usable); `rejected`: the gate refused it (no update); `forced`: it failed the
+/// gate but was applied because the previous `max_rejects` fixes had all been rejected.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FixResult {
     pub innovation: Vec3,
     pub innovation_var: Vec3,
     pub correction: Vec3,
+    pub nis: f64,
+    pub rejected: bool,
+    pub forced: bool,
+}
+
+impl FixResult {
+    const SKIPPED: FixResult = FixResult {
+        innovation: [f64::NAN; 3],
+        innovation_var: [f64::NAN; 3],
+        correction: [0.0; 3],
+        nis: f64::NAN,
+        rejected: false,
+        forced: false,
+    };
+}
+
+/// Innovation gate for position fixes: a fix whose NIS exceeds `threshold` (the chi-square
+/// quantile for the fix's dimension; infinite or NaN = no gate) is not applied, unless the
+/// previous `max_rejects` fixes were all rejected. Without that rule an INS that drifted beyond
+/// its own covariance (a long stretch without fixes, an unmodelled bias) would find every later
+/// fix, however right, "too far" and refuse them all forever: that many rejections in a row is
+/// taken as evidence that the filter, not the fixes, is wrong.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FixGate {
+    pub threshold: f64,
+    pub max_rejects: usize,
+}
+
+impl FixGate {
+    /// Every usable fix applied.
+    pub const OFF: FixGate = FixGate {
+        threshold: f64::INFINITY,
+        max_rejects: 0,
+    };
+
+    fn active(&self) -> bool {
+        self.threshold.is_finite()
+    }
 }
 
 fn inv_small(s: &[[f64; 3]; 3], m: usize) -> Option<[[f64; 3]; 3]> {
@@ -780,7 +866,9 @@ pub fn run(
 }
 
 /// [`run`] with position fixes: `fixes` sorted by `index` (several may share a sample; each is
-/// applied after that sample's step, before its output). Returns the samples and one [`FixResult`] per fix.
+/// applied after that sample's step, before its output), each first tested against `gate`.
+/// Returns the samples and one [`FixResult`] per fix.
+#[allow(clippy::too_many_arguments)]
 pub fn run_with_fixes(
     ins: &mut FootIns,
     dt: &[f64],
@@ -789,16 +877,13 @@ pub fn run_with_fixes(
     mag: Option<&[Vec3]>,
     zupt_sigma: &[f64],
     fixes: &[PositionFix],
+    gate: &FixGate,
 ) -> (Vec<InsSample>, Vec<FixResult>) {
     let n = gyr.len();
     let mut out = Vec::with_capacity(n);
-    let skipped = FixResult {
-        innovation: [f64::NAN; 3],
-        innovation_var: [f64::NAN; 3],
-        correction: [0.0; 3],
-    };
-    let mut results = vec![skipped; fixes.len()];
+    let mut results = vec![FixResult::SKIPPED; fixes.len()];
     let mut next = 0;
+    let mut rejects = 0usize;
     for k in 0..n {
         let m = mag.map(|m| &m[k]);
         let d = if k == 0 { 0.0 } else { dt[k] };
@@ -806,15 +891,43 @@ pub fn run_with_fixes(
         while next < fixes.len() && fixes[next].index <= k {
             let f = &fixes[next];
             if f.index == k {
-                if let Some(r) = ins.position_fix(&f.pos, f.sigma, f.dims, &f.lever) {
-                    results[next] = r;
-                }
+                results[next] = gated_fix(ins, f, gate, &mut rejects);
             }
             next += 1;
         }
         out.push(ins.sample(flags));
     }
     (out, results)
+}
+
+/// One fix through the gate; `rejects` counts the consecutive rejections before it.
+fn gated_fix(ins: &mut FootIns, f: &PositionFix, gate: &FixGate, rejects: &mut usize) -> FixResult {
+    let Some(nis) = ins.fix_nis(&f.pos, f.sigma, f.dims, &f.lever) else {
+        return FixResult::SKIPPED;
+    };
+    let fails = gate.active() && !(nis <= gate.threshold);
+    if fails && *rejects < gate.max_rejects {
+        *rejects += 1;
+        let mut r = FixResult::SKIPPED;
+        if let Some((nu, s)) = ins.fix_innovation(&f.pos, f.sigma, f.dims, &f.lever) {
+            for i in 0..f.dims.clamp(1, 3) {
+                r.innovation[i] = nu[i];
+                r.innovation_var[i] = s[i][i];
+            }
+        }
+        r.nis = nis;
+        r.rejected = true;
+        return r;
+    }
+    match ins.position_fix(&f.pos, f.sigma, f.dims, &f.lever) {
+        Some(mut r) => {
+            *rejects = 0;
+            r.nis = nis;
+            r.forced = fails;
+            r
+        }
+        None => FixResult::SKIPPED,
+    }
 }
 
 #[cfg(test)]
@@ -1178,7 +1291,7 @@ mod tests {
         let mut a = FootIns::new(FootInsParams::default(), [0.0; 3], q0);
         let mut b = a.clone();
         let plain = run(&mut a, &dt, &gyr, &acc, None, &zv);
-        let (fixed, res) = run_with_fixes(&mut b, &dt, &gyr, &acc, None, &zv, &[]);
+        let (fixed, res) = run_with_fixes(&mut b, &dt, &gyr, &acc, None, &zv, &[], &FixGate::OFF);
         assert!(res.is_empty());
         assert_eq!(plain, fixed);
         // With one fix: samples before it unchanged, the fixed one pulled to the fix.
@@ -1190,7 +1303,7 @@ mod tests {
             lever: [0.0; 3],
         };
         let mut c = FootIns::new(FootInsParams::default(), [0.0; 3], q0);
-        let (out, res) = run_with_fixes(&mut c, &dt, &gyr, &acc, None, &zv, &[fix]);
+        let (out, res) = run_with_fixes(&mut c, &dt, &gyr, &acc, None, &zv, &[fix], &FixGate::OFF);
         assert_eq!(&out[..250], &plain[..250]);
         for i in 0..3 {
             assert!(
@@ -1201,6 +1314,97 @@ mod tests {
             let z = fix.pos[i] - plain[250].pos[i];
             assert!((res[0].innovation[i] - z).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn the_nis_of_a_2d_fix_is_the_closed_form_with_correlated_position() {
+        let mut ins = FootIns::new(FootInsParams::default(), [0.0; 3], quat::IDENTITY);
+        let (pxx, pyy, pxy) = (0.04, 0.09, 0.03);
+        ins.cov[IP][IP] = pxx;
+        ins.cov[IP + 1][IP + 1] = pyy;
+        ins.cov[IP][IP + 1] = pxy;
+        ins.cov[IP + 1][IP] = pxy;
+        ins.p = [1.0, 2.0, 0.0];
+        let sigma = 0.1_f64;
+        let (a, b) = (0.3, -0.2);
+        let nis = ins
+            .fix_nis(&[1.0 + a, 2.0 + b, 99.0], sigma, 2, &[0.0; 3])
+            .unwrap();
+        // S = [[pxx + σ², pxy], [pxy, pyy + σ²]]; νᵀS⁻¹ν = (a² S₂₂ − 2ab S₁₂ + b² S₁₁)/det.
+        let (s11, s22, s12) = (pxx + sigma * sigma, pyy + sigma * sigma, pxy);
+        let want = (a * a * s22 - 2.0 * a * b * s12 + b * b * s11) / (s11 * s22 - s12 * s12);
+        assert!((nis - want).abs() < 1e-12 * want, "{nis} vs {want}");
+        // The correlation matters: the diagonal-only sum differs.
+        assert!((nis - (a * a / s11 + b * b / s22)).abs() > 0.1);
+        // The lever path gives the same at l → 0, and the nominal state is untouched.
+        let tiny = ins
+            .fix_nis(&[1.0 + a, 2.0 + b, 0.0], sigma, 2, &[1e-9, 0.0, 0.0])
+            .unwrap();
+        assert!((tiny - want).abs() < 1e-6 * want);
+        assert_eq!(ins.p, [1.0, 2.0, 0.0]);
+        assert!(ins.fix_nis(&[f64::NAN; 3], sigma, 2, &[0.0; 3]).is_none());
+    }
+
+    #[test]
+    fn the_gate_rejects_outliers_and_accepts_after_max_rejects_in_a_row() {
+        let n = 60;
+        let dt = vec![0.01; n];
+        let gyr = vec![[0.0; 3]; n];
+        let acc = vec![[0.0, 0.0, 9.8]; n];
+        let zv = vec![0.02; n];
+        let fix = |index: usize, x: f64| PositionFix {
+            index,
+            pos: [x, 0.0, 0.0],
+            sigma: 0.05,
+            dims: 2,
+            lever: [0.0; 3],
+        };
+        // At rest at the origin: fixes at 0 are consistent, those 5 m away are not.
+        let fixes = [
+            fix(5, 0.0),
+            fix(10, 5.0),
+            fix(15, 0.0),
+            fix(20, 5.0),
+            fix(25, 5.0),
+            fix(30, 5.0),
+            fix(35, 5.0),
+            fix(40, 5.0),
+        ];
+        let gate = FixGate {
+            threshold: 13.8,
+            max_rejects: 3,
+        };
+        let mk = || FootIns::new(FootInsParams::default(), [0.0; 3], quat::IDENTITY);
+        let (out, res) = run_with_fixes(&mut mk(), &dt, &gyr, &acc, None, &zv, &fixes, &gate);
+        let rejected: Vec<bool> = res.iter().map(|r| r.rejected).collect();
+        let forced: Vec<bool> = res.iter().map(|r| r.forced).collect();
+        // 10 rejected (1 in a row), 15 accepted (resets), 20–30 rejected (3 in a row), 35
+        // accepted regardless, then 40 rejected again only if 35 did not pull the state over.
+        assert_eq!(&rejected[..6], &[false, true, false, true, true, true]);
+        assert_eq!(
+            &forced[..7],
+            &[false, false, false, false, false, false, true]
+        );
+        assert!(res.iter().all(|r| r.nis.is_finite()));
+        assert!(res[1].nis > 1e3 && res[0].nis < 13.8);
+        for r in res.iter().filter(|r| r.rejected) {
+            assert_eq!(r.correction, [0.0; 3]);
+            assert!(r.innovation[0] > 4.9 && r.innovation[2].is_nan());
+        }
+        // Rejected fixes change nothing: the same as a run without them.
+        let kept: Vec<PositionFix> = [0, 2, 6, 7]
+            .iter()
+            .filter(|&&i| !rejected[i])
+            .map(|&i| fixes[i])
+            .collect();
+        let (out2, _) = run_with_fixes(&mut mk(), &dt, &gyr, &acc, None, &zv, &kept, &FixGate::OFF);
+        assert_eq!(out, out2);
+        // Without a gate every fix is applied.
+        let (_, open) =
+            run_with_fixes(&mut mk(), &dt, &gyr, &acc, None, &zv, &fixes, &FixGate::OFF);
+        assert!(open
+            .iter()
+            .all(|r| !r.rejected && !r.forced && r.nis.is_finite()));
     }
 
     #[test]
