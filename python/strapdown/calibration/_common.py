@@ -9,7 +9,7 @@ import numpy as np
 from .. import _core
 
 __all__ = ["ACC_REST_MAX", "GYR_REST_MAX", "CalibrationError", "CalibrationWarning",
-           "clean_triad", "companion_triad", "gravity_at", "static_intervals"]
+           "bridge", "clean_triad", "companion_triad", "gravity_at", "static_intervals"]
 
 G0 = 9.80665
 
@@ -39,7 +39,7 @@ def clean_triad(x, name: str, *, min_samples: int, unit: str) -> tuple[np.ndarra
     the sensor's full scale and those rows are dropped with a warning. Fewer than
     ``min_samples`` usable rows raise :class:`CalibrationError`.
     """
-    a = np.asarray(x, dtype=np.float64)
+    a = _floats(x, name, f"an (N, 3) array in {unit}")
     if a.ndim != 2 or a.shape[1] != 3:
         raise CalibrationError(f"{name}: expected an (N, 3) array in {unit}, got shape "
                                f"{np.shape(x)}")
@@ -73,11 +73,27 @@ def companion_triad(x, like: np.ndarray, name: str,
     """A second sensor's samples ``x`` (e.g. acc m/s² beside the calibrated gyr or mag) as a
     float array of the same shape as ``like`` (the calibrated sensor's, named ``like_name``),
     and its finite-row mask; a different shape raises :class:`CalibrationError`."""
-    a = np.asarray(x, dtype=np.float64)
+    a = _floats(x, name, f"an array of shape {like.shape} like {like_name}")
     if a.shape != like.shape:
         raise CalibrationError(f"{name} has shape {a.shape}, expected {like.shape} like "
                                f"{like_name}")
     return a, np.all(np.isfinite(a), axis=1)
+
+
+def _floats(x, name: str, expected: str) -> np.ndarray:
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise CalibrationError(f"{name}: expected {expected} of numbers ({e})") from None
+
+
+def bridge(keep: np.ndarray) -> np.ndarray:
+    """Row indices that replace each dropped row (``keep`` False) by the last kept one before
+    it, or by the first kept one for rows before any: rest detection needs an unbroken series
+    and must never see a dropped (non-finite) row."""
+    idx = np.maximum.accumulate(np.where(keep, np.arange(len(keep)), -1))
+    first = int(np.argmax(keep)) if keep.any() else 0
+    return np.where(idx < 0, first, idx)
 
 
 def _piles_up(v: np.ndarray, ext: float, hits: np.ndarray) -> bool:
@@ -131,7 +147,24 @@ def static_intervals(x: np.ndarray, rate: float, *, other: np.ndarray | None = N
     ``other`` too when given (e.g. the gyroscope); the centred window already keeps half a
     window away from motion. Intervals must last ``min_duration_s``. ``x_max``/``other_max``
     cap the threshold so that a recording without any rest does not take its calmest motion
-    for one."""
+    for one. Non-finite samples, mismatched shapes or a non-positive rate raise
+    :class:`CalibrationError` (a NaN would read as rest to the end of the series)."""
+    if not (np.isfinite(rate) and rate > 0):
+        raise CalibrationError(f"static_intervals: rate must be a positive number of Hz, got "
+                               f"{rate}")
+    x = _floats(x, "x", "an (N, 3) array")
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise CalibrationError(f"static_intervals: x has shape {x.shape}, expected (N, 3)")
+    if other is not None:
+        other = _floats(other, "other", f"an array of shape {x.shape} like x")
+        if other.shape != x.shape:
+            raise CalibrationError(f"static_intervals: other has shape {other.shape}, "
+                                   f"expected {x.shape} like x")
+    for nm, arr in (("x", x), ("other", other)):
+        if arr is not None and not np.isfinite(arr).all():
+            bad = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
+            raise CalibrationError(f"static_intervals: {nm} sample {bad} is not finite; drop "
+                                   "or bridge such samples first")
     half = max(1, int(round(window_s * rate / 2)))
     ok = np.ones(len(x), bool)
     for arr, cap in ((x, x_max), (other, other_max)):

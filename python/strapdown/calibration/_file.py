@@ -17,6 +17,10 @@ from ._common import CalibrationError, CalibrationWarning
 FORMAT = "strapdown-calibration"
 VERSION = 1
 
+#: The parameters each sensor's correction needs, with their shapes.
+SHAPES = {"acc": {"bias": (3,), "matrix": (3, 3)}, "gyr": {"bias": (3,)},
+          "mag": {"hard_iron": (3,), "soft_iron": (3, 3)}}
+
 #: What each sensor's correction is, in words and as the file stores it.
 MODELS = {
     "acc": "corrected = matrix @ (raw - bias)",
@@ -79,21 +83,23 @@ class Calibration:
         """Read a calibration file; raises :class:`CalibrationError` naming what is wrong."""
         p = Path(path)
         try:
-            d = json.loads(p.read_text())
+            d = json.loads(p.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as e:
+            raise CalibrationError(f"{p}: byte {e.start}: not UTF-8 text, so not a "
+                                   "calibration file") from None
         except json.JSONDecodeError as e:
             raise CalibrationError(f"{p}: line {e.lineno}: not JSON ({e.msg})") from None
         if not isinstance(d, dict) or d.get("format") != FORMAT:
             raise CalibrationError(f"{p}: not a strapdown calibration file (expected "
                                    f"\"format\": \"{FORMAT}\")")
         sensors = d.get("sensors", {})
+        if not isinstance(sensors, dict):
+            raise CalibrationError(f"{p}: \"sensors\" must be an object keyed by acc, gyr, "
+                                   f"mag; got {type(sensors).__name__}")
         for key, s in sensors.items():
             if key not in MODELS:
                 raise CalibrationError(f"{p}: unknown sensor {key!r}; expected acc, gyr, mag")
-            need = {"acc": ("bias", "matrix"), "gyr": ("bias",),
-                    "mag": ("hard_iron", "soft_iron")}[key]
-            for name in need:
-                if name not in s.get("parameters", {}):
-                    raise CalibrationError(f"{p}: {key} lacks parameter {name!r}")
+            _check_sensor(p, key, s)
         return cls(sensor=d.get("sensor", ""), sensors=sensors, date=d.get("date", ""))
 
     def _param(self, key: str, name: str) -> np.ndarray:
@@ -102,6 +108,9 @@ class Calibration:
     def correct(self, key: str, x: np.ndarray) -> np.ndarray:
         """Apply the ``key`` sensor's correction to (N,3) readings."""
         x = np.asarray(x, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] != 3:
+            raise ValueError(f"Calibration.correct: {key} readings have shape {x.shape}, "
+                             "expected (N, 3)")
         if key == "acc":
             return (x - self._param("acc", "bias")) @ self._param("acc", "matrix").T
         if key == "gyr":
@@ -122,11 +131,45 @@ class Calibration:
                 warnings.warn(f"calibration has {key} but the recording has none: skipped",
                               CalibrationWarning, stacklevel=2)
                 continue
-            q = self.sensors[key].get("quality", {})
+            q = self.sensors[key].get("quality") or {}
             if key == "mag" and q.get("level_only"):
                 warnings.warn("the magnetometer calibration is valid only for level motion",
                               CalibrationWarning, stacklevel=2)
             setattr(rec, key, self.correct(key, x))
-            done.append(f"{key}: {self.sensors[key]['method']}")
+            done.append(f"{key}: {self.sensors[key].get('method', 'unnamed method')}")
         rec.meta["calibration"] = {"sensor": self.sensor, "date": self.date, "applied": done}
         return rec
+
+
+def _check_sensor(p: Path, key: str, s) -> None:
+    """Raise :class:`CalibrationError` naming the file, sensor and parameter unless ``s``
+    holds every parameter ``key`` needs as finite numbers of the right shape, with a
+    correction matrix that keeps the readings' handedness (det > 0)."""
+    if not isinstance(s, dict) or not isinstance(s.get("parameters"), dict):
+        raise CalibrationError(f"{p}: {key} must be an object with \"parameters\" "
+                               f"{{name: {{\"value\", \"unit\"}}}}")
+    if not isinstance(s.get("quality", {}), dict):
+        raise CalibrationError(f"{p}: {key} \"quality\" must be an object")
+    missing = [name for name in SHAPES[key] if name not in s["parameters"]]
+    if missing:
+        raise CalibrationError(f"{p}: {key} lacks parameter {missing[0]!r}")
+    for name, shape in SHAPES[key].items():
+        par = s["parameters"][name]
+        if not isinstance(par, dict) or "value" not in par:
+            raise CalibrationError(f"{p}: {key} parameter {name!r} must be an object with "
+                                   "a \"value\"")
+        try:
+            v = np.asarray(par["value"], dtype=np.float64)
+        except (TypeError, ValueError):
+            v = None
+        if v is None or v.shape != shape:
+            got = "not numbers" if v is None else f"shape {v.shape}"
+            raise CalibrationError(f"{p}: {key} parameter {name!r}: expected {shape} numbers, "
+                                   f"got {got}")
+        if not np.isfinite(v).all():
+            raise CalibrationError(f"{p}: {key} parameter {name!r} is not finite: "
+                                   f"{v.tolist()}")
+        if len(shape) == 2 and not np.linalg.det(v) > 0:
+            raise CalibrationError(f"{p}: {key} parameter {name!r} has determinant "
+                                   f"{np.linalg.det(v):.3g}: it would collapse or mirror the "
+                                   "readings (expected > 0)")

@@ -15,7 +15,9 @@ from ._common import (
     GYR_REST_MAX,
     CalibrationError,
     CalibrationWarning,
+    bridge,
     clean_triad,
+    companion_triad,
     gravity_at,
     rate_of,
     static_intervals,
@@ -69,12 +71,12 @@ def _spread(dirs: np.ndarray) -> float:
     return float(np.linalg.eigvalsh(u.T @ u / len(u))[0])
 
 
-def _poses(acc: np.ndarray, keep: np.ndarray, rate: float, gyr) -> tuple[np.ndarray, list]:
+def _poses(acc: np.ndarray, keep: np.ndarray, rate: float,
+           gyr: np.ndarray | None) -> tuple[np.ndarray, list]:
     sub = acc.copy()
     sub[~keep] = np.nan
-    # Rest detection needs an unbroken series: dropped rows are bridged by the last good one.
-    idx = np.maximum.accumulate(np.where(keep, np.arange(len(acc)), 0))
-    iv = static_intervals(acc[idx], rate, other=None if gyr is None else np.asarray(gyr)[idx],
+    idx = bridge(keep)
+    iv = static_intervals(acc[idx], rate, other=None if gyr is None else gyr[idx],
                           x_max=ACC_REST_MAX, other_max=GYR_REST_MAX)
     means, used = [], []
     for a, b in iv:
@@ -100,16 +102,30 @@ def calibrate_accelerometer(acc, t=None, *, method: str = "multi-position",
     ``g`` m/s² is the reference (default: normal gravity at ``latitude_deg``/``height_m`` if
     given, else 9.80665; the report uses 9.75 for Oregon).
 
-    Raises :class:`CalibrationError` for too few poses, missing faces or poses that do not
-    span three dimensions; drops NaN and saturated samples with a :class:`CalibrationWarning`.
+    Raises :class:`CalibrationError` for too few poses, missing faces, poses that do not
+    span three dimensions, or a ``gyr`` whose shape differs from ``acc``'s; drops NaN and
+    saturated samples (and samples whose ``gyr`` is not finite) with a
+    :class:`CalibrationWarning`.
     """
     a, keep = clean_triad(acc, "acc", min_samples=10, unit="m/s^2")
+    w = None
+    if gyr is not None:
+        w, fin = companion_triad(gyr, a, "gyr", "acc")
+        if not fin[keep].all():
+            bad = np.flatnonzero(~fin & keep)
+            warnings.warn(f"gyr: dropped {len(bad)} samples whose rate is not finite (first at "
+                          f"sample {bad[0]}): rest cannot be checked there", CalibrationWarning,
+                          stacklevel=2)
+        keep &= fin
+        if keep.sum() < 10:
+            raise CalibrationError(f"acc: {keep.sum()} samples of {len(a)} have finite acc "
+                                   "and gyr, need at least 10")
     fs = rate_of(t, len(a), rate)
     if g is None:
         g = gravity_at(latitude_deg, height_m) if latitude_deg is not None else G0
     if not (np.isfinite(g) and 9.0 < g < 10.5):
         raise CalibrationError(f"g = {g} m/s^2 is not a plausible gravity (9.0–10.5)")
-    poses, used = _poses(a, keep, fs, gyr)
+    poses, used = _poses(a, keep, fs, w)
     if method == "six-side":
         return _six_side(poses, g)
     if method != "multi-position":

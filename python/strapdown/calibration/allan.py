@@ -101,8 +101,19 @@ def allan_deviation(x, rate: float, *, taus=None, per_decade: int = 10) -> tuple
                                                                                  np.ndarray]:
     """Overlapping Allan deviation of rate samples ``x`` (N,) or (N,3) at ``rate`` Hz, at
     ``taus`` s (rounded to whole samples) or log-spaced (``per_decade``) up to N/(2·rate)
-    (computed in the Rust core). Returns ``(taus, adev)`` in the unit of ``x``."""
-    a = np.asarray(x, dtype=np.float64)
+    (computed in the Rust core). Returns ``(taus, adev)`` in the unit of ``x``. Raises
+    :class:`CalibrationError` for other shapes, non-finite samples or ``rate``, and ``taus``
+    that are not positive or longer than half the recording."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise CalibrationError(f"allan_deviation: x must be numbers ({e})") from None
+    if a.ndim not in (1, 2) or len(a) == 0:
+        raise CalibrationError(f"allan_deviation: x has shape {a.shape}, expected (N,) or "
+                               "(N, K) with N > 0")
+    if not (np.isfinite(rate) and rate > 0):
+        raise CalibrationError(f"allan_deviation: rate must be a positive number of Hz, got "
+                               f"{rate}")
     one = a.ndim == 1
     a = a.reshape(len(a), -1)
     if not np.all(np.isfinite(a)):
@@ -116,7 +127,15 @@ def allan_deviation(x, rate: float, *, taus=None, per_decade: int = 10) -> tuple
         m = np.unique(np.round(np.logspace(0, np.log10(mmax), per_decade
                                            * max(1, int(np.log10(mmax)) + 1))).astype(int))
     else:
-        m = np.unique(np.maximum(1, np.round(np.asarray(taus, float) * rate)).astype(int))
+        tau = np.atleast_1d(np.asarray(taus, float))
+        if tau.size == 0 or not np.all(np.isfinite(tau) & (tau > 0)):
+            raise CalibrationError(f"allan_deviation: taus must be positive numbers of s, got "
+                                   f"{tau.tolist()}")
+        # the overlapping estimator needs two clusters of m samples
+        if tau.max() * rate > n // 2 + 0.5:
+            raise CalibrationError(f"allan_deviation: τ = {tau.max():g} s is longer than half "
+                                   f"the recording ({n // 2 / rate:g} s at {rate:g} Hz)")
+        m = np.unique(np.maximum(1, np.round(tau * rate)).astype(int))
     ms = [int(v) for v in m]
     dev = np.column_stack([_core.allan_deviation(np.ascontiguousarray(a[:, k]), float(rate),
                                                  ms) for k in range(a.shape[1])])

@@ -3,6 +3,8 @@ any recording."""
 
 from __future__ import annotations
 
+import numbers
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -11,6 +13,8 @@ from ._common import (
     ACC_REST_MAX,
     GYR_REST_MAX,
     CalibrationError,
+    CalibrationWarning,
+    bridge,
     clean_triad,
     companion_triad,
     rate_of,
@@ -53,16 +57,29 @@ def calibrate_gyroscope(gyr, t=None, *, acc=None, rate: float | None = None,
 
     If the whole recording is at rest (≥ 95 % of it detected as such) this is the report's
     eq 3.25, the mean of every sample; otherwise the mean over the rest phases (≥
-    ``min_rest_s`` each). Raises :class:`CalibrationError` when no rest is found.
+    ``min_rest_s`` each). Raises :class:`CalibrationError` when no rest is found, for an
+    ``acc`` whose shape differs from ``gyr``'s or a ``min_rest_s`` that is not positive;
+    samples with non-finite ``gyr`` or ``acc`` are dropped with a :class:`CalibrationWarning`.
     """
+    if not (isinstance(min_rest_s, numbers.Real) and np.isfinite(min_rest_s)
+            and min_rest_s > 0):
+        raise CalibrationError(f"min_rest_s must be a positive number of s, got {min_rest_s!r}")
     w, keep = clean_triad(gyr, "gyr", min_samples=10, unit="rad/s")
     fs = rate_of(t, len(w), rate)
-    idx = np.maximum.accumulate(np.where(keep, np.arange(len(w)), 0))
     other = None
     if acc is not None:
         acc, good = companion_triad(acc, w, "acc", "gyr")
+        if not good[keep].all():
+            bad = np.flatnonzero(~good & keep)
+            warnings.warn(f"acc: dropped {len(bad)} samples that are not finite (first at "
+                          f"sample {bad[0]}): rest cannot be checked there", CalibrationWarning,
+                          stacklevel=2)
         keep &= good
-        idx = np.maximum.accumulate(np.where(keep, np.arange(len(w)), 0))
+        if keep.sum() < 10:
+            raise CalibrationError(f"gyr: {keep.sum()} samples of {len(w)} have finite gyr "
+                                   "and acc, need at least 10")
+    idx = bridge(keep)
+    if acc is not None:
         other = acc[idx]
     iv = static_intervals(w[idx], fs, other=other, min_duration_s=min_rest_s,
                           x_max=GYR_REST_MAX, other_max=ACC_REST_MAX)

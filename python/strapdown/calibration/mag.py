@@ -73,9 +73,13 @@ class MagCalibration:
 
 def coverage_of(directions) -> tuple[float, np.ndarray]:
     """Share of the 50 equal-area sphere cells (5 z-bands × 10 sectors) holding at least one
-    of ``directions`` (N,3), and the (5,10) counts."""
-    frac, counts = _core.sphere_coverage(np.ascontiguousarray(directions, dtype=np.float64),
-                                         BANDS, SECTORS)
+    of ``directions`` (N,3), and the (5,10) counts. Non-finite rows raise
+    :class:`CalibrationError` (they would count as no cell, silently)."""
+    d = np.ascontiguousarray(directions, dtype=np.float64)
+    if d.ndim == 2 and not np.isfinite(d).all():
+        bad = int(np.flatnonzero(~np.isfinite(d).all(axis=1))[0])
+        raise CalibrationError(f"coverage_of: direction {bad} is not finite")
+    frac, counts = _core.sphere_coverage(d, BANDS, SECTORS)
     return float(frac), np.array(counts).reshape(BANDS, SECTORS)
 
 
@@ -160,8 +164,17 @@ def calibrate_magnetometer(mag, acc=None, *, method: str = "ellipsoid",
     ``field_range`` µT, the field's sign kept (det soft_iron > 0), and the coverage. Planar or
     thin-band data gives a 2-D calibration labelled ``level_only`` (``valid_3d=False``) with
     a :class:`CalibrationWarning`, or :class:`CalibrationError` if ``require_3d``; data that
-    supports no fit raises :class:`CalibrationError` with the reason.
+    supports no fit raises :class:`CalibrationError` with the reason. Samples whose ``mag`` or
+    ``acc`` is not finite are dropped with a :class:`CalibrationWarning`.
     """
+    if field_range is not None:
+        try:
+            lo, hi = (float(v) for v in field_range)
+        except (TypeError, ValueError):
+            lo = hi = float("nan")
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo < hi):
+            raise ValueError(f"calibrate_magnetometer: field_range must be (low, high) µT "
+                             f"with 0 ≤ low < high, or None; got {field_range!r}")
     m, keep = clean_triad(mag, "mag", min_samples=10, unit="uT")
     a = None
     if acc is not None:
@@ -170,6 +183,9 @@ def calibrate_magnetometer(mag, acc=None, *, method: str = "ellipsoid",
             warnings.warn(f"acc: dropped {int((~fin & keep).sum())} samples that are not "
                           "finite", CalibrationWarning, stacklevel=2)
         keep &= fin
+        if keep.sum() < 10:
+            raise CalibrationError(f"mag: {keep.sum()} samples of {len(m)} have finite mag "
+                                   "and acc, need at least 10")
         a = a[keep]
     m = m[keep]
     if method == "min-max":
