@@ -145,3 +145,29 @@ def test_stride_lengths_between_stance_midpoints():
     assert len(E.stride_lengths(est, zv, ref, min_stride=0.2)[0]) == 3
     with pytest.raises(ValueError, match="same samples"):
         E.stride_lengths(est[:-1], zv, ref)
+
+
+def test_pyshoe_armse_only_under_the_pyshoe_protocol(tmp_path, capsys):
+    # A dense camera-like reference (400 samples) and an estimate turned and shifted: the
+    # ARMSE is PyShoe's metric with PyShoe's alignment, so only align="pyshoe" reports it.
+    from strapdown.cli import main
+    from strapdown.io import write_tum
+
+    t, ref = _path()
+    est = ref @ E._rz(math.radians(25)).T + [1.0, -2.0, 0.3]
+    for kind in ("se3", "4dof", "start", None):
+        ev = sd.evaluate((t, est), (t, ref), align=kind)
+        assert ev.armse_2d is None and "ARMSE" not in ev.summary()
+    ev = sd.evaluate((t, est), (t, ref), align="pyshoe")
+    assert ev.armse_2d == E.pyshoe_armse(est, ref)
+    line = next(x for x in ev.summary().splitlines() if "ARMSE" in x)
+    assert line.startswith(f"PyShoe 2-D ARMSE {ev.armse_2d:.4f} m (PyShoe protocol:")
+    q = np.tile([1.0, 0, 0, 0], (len(t), 1))
+    e_tum, r_tum = write_tum(tmp_path / "e.tum", t, est, q), write_tum(tmp_path / "r.tum", t,
+                                                                          ref, q)
+    assert main(["eval", str(e_tum), str(r_tum)]) == 0
+    assert "ARMSE" not in capsys.readouterr().out
+    assert main(["eval", str(e_tum), str(r_tum), "--align", "pyshoe"]) == 0
+    out = capsys.readouterr().out
+    assert float(out.split("PyShoe 2-D ARMSE")[1].split()[0]) == pytest.approx(
+        ev.armse_2d, abs=1e-4)

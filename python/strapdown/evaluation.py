@@ -20,7 +20,10 @@ Alignments (``align=``), each a rigid (or similarity) map applied to the *estima
 Metrics: ATE (RMSE, mean, median, max; 3-D and horizontal), RPE over a distance and over a
 time (translation error of relative motions), final error and drift as % of the distance
 walked (reference distance), error at sparse checkpoints, PyShoe's 2-D ARMSE
-(``mean_k sqrt((dx² + dy²)/2)``).
+(``mean_k sqrt((dx² + dy²)/2)``). The ARMSE is that dataset's metric, defined with its own
+alignment (start-shifted, heading matched at 0.8 m): :func:`evaluate` fills
+``Evaluation.armse_2d`` only when ``align="pyshoe"`` is asked, so that it is never printed
+beside figures of another alignment; :func:`pyshoe_armse` computes it for any pair of tracks.
 
 Time association: the estimate is linearly interpolated at the reference's times inside the
 overlap of the two time ranges (a reference at 60 Hz and an IMU at 100 Hz both work);
@@ -265,7 +268,10 @@ def stride_lengths(pos: np.ndarray, zupt: np.ndarray, ref_pos: np.ndarray, *,
 
 @dataclass
 class Evaluation:
-    """Figures of one estimate against one reference (all m unless named ``_pct``/``_deg``)."""
+    """Figures of one estimate against one reference (all m unless named ``_pct``/``_deg``).
+
+    ``armse_2d``: PyShoe's 2-D ARMSE m (:func:`pyshoe_armse`) when the dense reference was
+    scored with ``align="pyshoe"``, else None (the metric belongs to that protocol)."""
 
     alignment: Alignment
     t: np.ndarray
@@ -302,7 +308,8 @@ class Evaluation:
         lines.append(f"final error {self.final_error:.3f} m over {self.distance:.2f} m walked "
                      f"= {self.drift_pct:.2f} %")
         if self.armse_2d is not None:
-            lines.append(f"PyShoe 2-D ARMSE {self.armse_2d:.4f} m")
+            lines.append(f"PyShoe 2-D ARMSE {self.armse_2d:.4f} m (PyShoe protocol: "
+                         "start-shifted, heading at 0.8 m; mean of sqrt((dx²+dy²)/2))")
         if self.checkpoint_errors is not None:
             c = self.checkpoint_errors
             lines.append(f"checkpoints: {len(c)}, error mean {np.mean(c):.3f} m, median "
@@ -341,7 +348,8 @@ def evaluate(traj: Trajectory | str | Path | tuple, ref: Any, *, align: str | No
 
     Returns:
         :class:`Evaluation`; with checkpoints only, ``ate`` is empty and the final error is
-        the error at the last checkpoint.
+        the error at the last checkpoint. ``armse_2d`` (PyShoe's metric) only with
+        ``align="pyshoe"`` and a dense reference.
     """
     if isinstance(traj, Trajectory):
         t_est, p_est = traj.t, traj.pos
@@ -373,7 +381,9 @@ def evaluate(traj: Trajectory | str | Path | tuple, ref: Any, *, align: str | No
     fin = float(np.linalg.norm(est_a[-1] - refp[-1]))
     rm = {**rpe(t, est_a, refp, delta=rpe_delta_m, unit="m"), "delta": rpe_delta_m}
     rs = {**rpe(t, est_a, refp, delta=rpe_delta_s, unit="s"), "delta": rpe_delta_s}
-    armse = pyshoe_armse(est, refp) if len(refp) > 300 else None
+    # PyShoe's metric only under PyShoe's protocol: next to another alignment's ATE (a camera
+    # reference of a hand-held walk, a TUM file) it would read as a second opinion it is not.
+    armse = pyshoe_armse(est, refp) if kind == "pyshoe" and len(refp) > 1 else None
     ev = Evaluation(alignment=al, t=t, est=est_a, ref=refp, ate=ate(est_a, refp), rpe_m=rm,
                     rpe_s=rs, final_error=fin, distance=dist,
                     drift_pct=100.0 * fin / dist if dist > 0 else math.nan, armse_2d=armse,
