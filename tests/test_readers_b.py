@@ -259,7 +259,7 @@ def test_csv_units_and_spellings_are_converted(tmp_path):
     np.testing.assert_allclose(rec.mag, [[50.0, 20.0, 30.0], [40.0, 10.0, -40.0]])
     np.testing.assert_allclose(rec.pressure, [1013.25, 1013.0])
     assert rec.meta["ignored_columns"] == ["temperature (C)"]
-    assert rec.meta["units"]["acc_z"] == "mg"
+    assert rec.meta["file_units"]["acc_z"] == "mg"
 
 
 def test_csv_units_option_for_bare_headers(tmp_path):

@@ -338,7 +338,7 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE") -> Recording:
         "trim": {"start_s": float(start), "stop_s": float(stop), "start_limited_by": s_by,
                  "stop_limited_by": e_by, "dropped_at_start": n_before,
                  "dropped_at_end": n_after},
-        "units": {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT", "pressure": "hPa (file: mbar)"},
+        "file_units": {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT", "pressure": "mbar"},
     }
     sensor = " ".join(v for v in (info.get("Manufacturer", ""), info.get("Model", "")) if v)
     return Recording(t=t, gyr=np.ascontiguousarray(gyr), acc=np.ascontiguousarray(acc),

@@ -234,7 +234,7 @@ def read(path: Path) -> Recording:
         "trim": {"start_s": float(start), "stop_s": float(stop), "start_limited_by": s_by,
                  "stop_limited_by": e_by, "dropped_at_start": int(np.argmax(keep)),
                  "dropped_at_end": int(len(keep) - 1 - np.flatnonzero(keep)[-1])},
-        "units": {"t": "Unix s", "acc": "m/s^2", "gyr": "rad/s", "mag": "uT"},
+        "file_units": {"t": "Unix ms", "acc": "m/s^2", "gyr": "rad/s", "mag": "uT"},
     }
     return Recording(t=t, gyr=gyr, acc=streams["acc"]["v"][keep], mag=mag, sensor=sensor,
                      source=name, truth=truth, valid=valid, meta=meta)

@@ -243,7 +243,7 @@ def read(path: Path, *, units: Mapping[str, str] | None = None) -> Recording:
     def stack(names: list[str]) -> np.ndarray:
         return np.column_stack([chans[c] for c in names])
 
-    meta = {"format": "strapdown-csv", "units": file_units, "header": info, "repairs": notes}
+    meta = {"format": "strapdown-csv", "file_units": file_units, "header": info, "repairs": notes}
     if ignored:
         meta["ignored_columns"] = ignored
     return Recording(

@@ -130,6 +130,7 @@ def read(path: Path, **options) -> Recording:
     truth = Truth(quat_wxyz=quat, quat_valid=quat_ok, pos=pos, pos_valid=pos_ok,
                   pos_frame="tum")
     meta = {"format": FORMAT, "kind": "trajectory", "repairs": notes,
+            "file_units": {"t": "s", "pos": "m"},
             "notes": ["TUM trajectory: no inertial readings; gyr/acc are NaN and valid is "
                       "False everywhere; the poses are in truth"]}
     return Recording(t=t, gyr=nan3, acc=nan3.copy(), source=str(path), truth=truth,
