@@ -691,20 +691,51 @@ def _fix_frame_rms(tr, t_ref, p_ref) -> tuple[np.ndarray, float]:
     return np.hypot(d[:, 0], d[:, 1]), float(np.mean(np.sqrt(np.sum(d ** 2, axis=1) / 2)))
 
 
-def _gx5_fix_row(recs: dict, label: str, k: int, fix_kw: dict, per_walk: dict) -> None:
+def _outliers(pos: np.ndarray, every: int, metres: float, seed: int = 0,
+              baseline_m: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """``pos`` (M, 2|3) with every ``every``-th fix moved ``metres`` horizontally in a random
+    direction (a UWB multipath jump, a mislabelled waypoint), starting ``every // 2`` fixes
+    after those the frame's yaw is fitted on (up to the first ``baseline_m`` from the first
+    fix: that fit is not gated, and an outlier there turns the whole frame). Returns the new
+    positions and the moved indices."""
+    out = np.array(pos, float)
+    far = np.flatnonzero(np.hypot(*(out[:, :2] - out[0, :2]).T) >= baseline_m)
+    first = (int(far[0]) if len(far) else len(out)) + every // 2
+    j = np.arange(first, len(out), every)
+    a = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, len(j))
+    out[j, 0] += metres * np.cos(a)
+    out[j, 1] += metres * np.sin(a)
+    return out, j
+
+
+def _gx5_fix_row(recs: dict, label: str, k: int, fix_kw: dict, per_walk: dict,
+                 outliers: tuple[int, float] | None = None) -> None:
     """One row of the foot_gx5 fixes table: every ``k``-th GCP a fix (none when 0), scored on
-    the others; ``fix_kw`` settings for the fixes, ``per_walk[path]`` settings per walk."""
+    the others; ``fix_kw`` settings for the fixes, ``per_walk[path]`` settings per walk;
+    ``outliers`` (every, m): every such fix displaced (:func:`_outliers`)."""
     import dataclasses
 
     pct, rms, rms_ff = [], [], []
+    n_rej = n_forced = n_fix = n_out = n_out_rej = 0
     for path, rec in recs.items():
         cp = rec.truth.checkpoints
         n = len(cp)
         used = np.arange(0, n, k) if k else np.array([], int)
         held = np.setdiff1d(np.arange(n), used)
-        kw = dict(fixes=dataclasses.replace(cp, t=cp.t[used], pos=cp.pos[used], index=None),
+        fpos, moved = cp.pos[used], np.array([], int)
+        if outliers:
+            fpos, moved = _outliers(fpos, *outliers)
+        kw = dict(fixes=dataclasses.replace(cp, t=cp.t[used], pos=fpos, index=None),
                   **fix_kw) if k else {}
         tr = sd.track(rec, mode="foot", **kw, **per_walk.get(path, {}))
+        if k:
+            info = tr.meta["fixes"]
+            n_fix += len(info["rejected"])
+            n_rej += int(info["rejected"].sum())
+            n_forced += int(info["forced"].sum())
+            n_out += len(moved)
+            # info["fix"]: each kernel fix's index among the given fixes.
+            n_out_rej += int(np.isin(info["fix"][info["rejected"]], moved).sum())
         sub = dataclasses.replace(cp, t=cp.t[held], pos=cp.pos[held], index=None)
         ev = sd.evaluate(tr, dataclasses.replace(
             rec, truth=dataclasses.replace(rec.truth, checkpoints=sub)))
@@ -715,9 +746,11 @@ def _gx5_fix_row(recs: dict, label: str, k: int, fix_kw: dict, per_walk: dict) -
             e, _ = _fix_frame_rms(tr, cp.t[held], cp.pos[held])
             rms_ff.append(float(np.sqrt(np.mean(e ** 2))))
     ff = " ".join(f"{x:.2f}" for x in rms_ff) if rms_ff else "—"
+    gate = (f"  rejected {n_rej}/{n_fix} ({n_out_rej}/{n_out} outliers), forced {n_forced}"
+            if k else "")
     print(f"{label:<30}{' '.join(f'{x:.2f}' for x in pct):>32}{np.median(pct):>6.2f}"
           f"{' '.join(f'{x:.2f}' for x in rms):>32}{np.median(rms):>6.2f}{ff:>32}"
-          f"{np.median(rms_ff) if rms_ff else math.nan:>6.2f}", flush=True)
+          f"{np.median(rms_ff) if rms_ff else math.nan:>6.2f}{gate}", flush=True)
 
 
 def fixes_bench(seed: int = 0) -> int:
@@ -746,6 +779,14 @@ def fixes_bench(seed: int = 0) -> int:
             label = (f"every {nth} GCP" + (f", stance ±{window} s" if window else "")
                      if k else "none")
             _gx5_fix_row(recs, label, k, dict(fix_stance_window_s=window), {})
+        # The innovation gate (round 16): the same fixes without it, and with every 10th fix
+        # (5th, 15th, ...) moved 3 m, gate off and on.
+        for k in (2, 4):
+            nth = f"{k}{'nd' if k == 2 else 'th'}"
+            _gx5_fix_row(recs, f"every {nth} GCP, gate off", k, dict(fix_gate_prob=None), {})
+            for prob in (None, 0.999):
+                _gx5_fix_row(recs, f"every {nth}, 10th +3 m, gate {'on' if prob else 'off'}",
+                             k, dict(fix_gate_prob=prob), {}, outliers=(10, 3.0))
         # The GCPs are footprints: track that point (each walk's lever from the other four
         # walks, as --lever), the fixes either as the IMU's position or as that point's.
         levers = gx5_levers(recs)
@@ -764,14 +805,22 @@ def fixes_bench(seed: int = 0) -> int:
     print(f"\nPyShoe VICON ({len(shoe)} trials): VICON positions subsampled as fixes with "
           "N(0, 2 cm) noise per axis (fix_sigma_m 0.02), scored against the full VICON track: "
           "ARMSE with the authors' alignment, and in the fixes' frame with nothing fitted.")
-    hdr = f"{'fixes':<12}{'ARMSE (pyshoe align)':>22}{'ARMSE fix frame':>17}{'max 2-D err m':>15}"
+    hdr = f"{'fixes':<26}{'ARMSE (pyshoe align)':>22}{'ARMSE fix frame':>17}{'max 2-D err m':>15}"
     print(hdr + "\n" + "-" * len(hdr))
     rng = np.random.default_rng(seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         srecs = {p: sd.load(p) for p in shoe}
-        for hz in (0.0, 1.0, 0.2):
+        rows = [("none", 0.0, {}, False), ("1 Hz", 1.0, {}, False), ("0.2 Hz", 0.2, {}, False),
+                ("1 Hz, gate off", 1.0, dict(fix_gate_prob=None), False),
+                ("1 Hz, 10th +3 m, gate off", 1.0, dict(fix_gate_prob=None), True),
+                ("1 Hz, 10th +3 m, gate on", 1.0, {}, True)]
+        for label, hz, extra, bad in rows:
             a, b, mx = [], [], []
+            n_rej = n_fix = n_out = n_forced = 0
+            if extra or bad:
+                # The 1 Hz row's noise again: the rows differ only by what they name.
+                rng = np.random.default_rng(seed)
             for rec in srecs.values():
                 ref = np.asarray(rec.truth.pos, float)
                 kw = {}
@@ -779,18 +828,27 @@ def fixes_bench(seed: int = 0) -> int:
                     step = max(1, int(round(rec.rate / hz)))
                     idx = np.arange(0, len(rec), step)
                     noisy = ref[idx] + rng.normal(0.0, 0.02, (len(idx), 3))
-                    kw = dict(fixes=(rec.t[idx], noisy), fix_sigma_m=0.02)
+                    if bad:
+                        noisy, moved = _outliers(noisy, 10, 3.0)
+                        n_out += len(moved)
+                    kw = dict(fixes=(rec.t[idx], noisy), fix_sigma_m=0.02, **extra)
                 tr = sd.track(rec, mode="foot", **kw)
+                if hz:
+                    n_rej += int(tr.meta["fixes"]["rejected"].sum())
+                    n_fix += len(tr.meta["fixes"]["rejected"])
+                    n_forced += int(tr.meta["fixes"]["forced"].sum())
                 a.append(sd.evaluate(tr, rec, align="pyshoe").armse_2d)
                 if hz:
                     ok = np.isfinite(ref).all(axis=1)
                     e, ar = _fix_frame_rms(tr, rec.t[ok], ref[ok])
                     b.append(ar)
                     mx.append(float(e.max()))
-            label = f"{hz:g} Hz" if hz else "none"
-            print(f"{label:<12}{np.mean(a):>22.4f}"
+            gate = (f"  rejected {n_rej}/{n_fix}" + (f" ({n_out} moved)" if bad else "")
+                    + f", forced {n_forced}")
+            print(f"{label:<26}{np.mean(a):>22.4f}"
                   f"{(f'{np.mean(b):.4f}' if b else '—'):>17}"
-                  f"{(f'{np.median(mx):.3f}' if mx else '—'):>15}", flush=True)
+                  f"{(f'{np.median(mx):.3f}' if mx else '—'):>15}{gate if hz else ''}",
+                  flush=True)
     print("\n(max 2-D err: median over trials of each trial's largest error.)")
     return 0
 

@@ -77,8 +77,10 @@ def test_one_fix_gives_the_closed_form_posterior_variance(walk):
     k = 2500  # mid-swing
     prior = free.pos_std[k] ** 2
     # Origin at sample 0 (the INS starts at 0 there), one update at sample k.
+    # No gate: the biases put the INS 0.9 m off at σ 0.2 m (NIS 18.6), and the gate would
+    # reject this one fix (tests/test_nav_fix_gate.py); here the update itself is checked.
     tr = _track(walk, fixes=(walk.t[[0, k]], walk.truth.pos[[0, k]]), fix_sigma_m=SIGMA,
-                fix_frame_yaw_rad=0.0)
+                fix_frame_yaw_rad=0.0, fix_gate_prob=None)
     want = prior * SIGMA**2 / (prior + SIGMA**2)
     # The posterior covariance is nearly diagonal in position, so per axis the scalar form
     # holds to a small fraction.

@@ -192,9 +192,16 @@ class FootSettings:
     same point as ``lever_arm_m`` (the IMU when that is None); None the IMU. With ``smooth``,
     each fix's position correction is spread back linearly over the
     interval since the previous fix (offline; the filter's own path stays in
-    ``meta["pos_causal"]``). ``meta["fixes"]`` holds the frame, the innovations, the
-    corrections and what was skipped; :func:`fix_frame_positions` maps a trajectory into the
-    fixes' frame.
+    ``meta["pos_causal"]``). ``fix_gate_prob``: the innovation gate — a fix whose normalised
+    innovation squared ``νᵀ S⁻¹ ν`` (``S = H P Hᵀ + R`` over its 2 or 3 axes) exceeds the
+    chi-square quantile of this probability for its dimension (0.999: 13.8 for 2-D, 16.3 for
+    3-D) is rejected, not applied (a UWB multipath jump, a mislabelled waypoint); None or 1.0
+    = no gate. ``fix_gate_max_rejects``: after that many rejections in a row the next fix is
+    applied whatever its NIS — an INS that drifted beyond its own covariance (a long stretch
+    without fixes) would otherwise refuse every later, correct fix forever. ``meta["fixes"]``
+    holds the frame, the innovations, the corrections, per fix ``nis``, ``rejected`` and
+    ``forced`` (applied by that rule), and what was skipped; a warning names the rejected and
+    forced fixes' times; :func:`fix_frame_positions` maps a trajectory into the fixes' frame.
     """
 
     detector: DetectorSettings = field(default_factory=DetectorSettings)
@@ -249,13 +256,16 @@ class FootSettings:
     fix_yaw_baseline_m: float = 2.0
     fix_stance_window_s: float = 0.0
     fix_lever_arm_m: Any = "lever_arm_m"
+    fix_gate_prob: float | None = 0.999
+    fix_gate_max_rejects: int = 3
 
     def core_params(self, g: float, has_mag: bool) -> dict[str, float]:
         skip = {"detector", "g", "use_mag", "hde", "init_rest_s", "gyr_bias", "zupt_sigma",
                 "zero_velocity", "smooth", "gyr_clip_sigma", "lever_arm_m",
                 "zupt_soft", "hde_min_strides", "hde_min_cluster", "fixes", "fix_sigma_m",
                 "fix_time_offset_s", "fix_frame_yaw_rad", "fix_yaw_baseline_m",
-                "fix_stance_window_s", "fix_lever_arm_m"}
+                "fix_stance_window_s", "fix_lever_arm_m", "fix_gate_prob",
+                "fix_gate_max_rejects"}
         d: dict[str, float] = {f.name: float(getattr(self, f.name) if getattr(self, f.name)
                                              is not None else math.nan)
                                for f in dataclasses.fields(self) if f.name not in skip}
@@ -501,7 +511,8 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
     det = s.detector
     lever = _lever(s.lever_arm_m)
     if s.fixes is not None:
-        _fix_lever(s)  # a bad lever is refused before the runs, not after
+        _fix_lever(s)  # a bad lever (or gate) is refused before the runs, not after
+        _fix_gate(s, 2)
     if det.method not in ("adaptive", "shoe"):
         raise ValueError(f"detector method {det.method!r}: expected 'adaptive' or 'shoe'")
     if s.gyr_bias not in ("rest", "zero"):
@@ -629,9 +640,11 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
 def _fix_correction_paths(n: int, info: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """The position corrections (N, 3) m the fixes made, as the filter applied them (a step
     at each fix's sample) and spread linearly back to the previous fix's sample (the first
-    ramp starts at the origin fix)."""
-    k = np.r_[info["origin_index"], info["index"]]
-    c = np.vstack([np.zeros(3), np.cumsum(info["correction"], axis=0)])
+    ramp starts at the origin fix). Rejected fixes are no knots: the next applied fix undoes
+    the drift since the last applied one."""
+    applied = ~np.asarray(info["rejected"], bool)
+    k = np.r_[info["origin_index"], info["index"][applied]]
+    c = np.vstack([np.zeros(3), np.cumsum(info["correction"][applied], axis=0)])
     # Several fixes on one sample act as one: keep the last cumulative value.
     last = np.r_[k[1:] != k[:-1], True]
     k, c = k[last], c[last]
@@ -688,6 +701,49 @@ def _fix_sigmas(value: Any, m: int) -> np.ndarray:
     return sig
 
 
+def _fix_gate(s: FootSettings, dims: int) -> float | None:
+    """The NIS threshold for fixes of ``dims`` axes: the chi-square quantile of
+    ``s.fix_gate_prob`` (None: no gate)."""
+    prob, n = s.fix_gate_prob, s.fix_gate_max_rejects
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"fix_gate_max_rejects {n!r}: expected an integer ≥ 1 (rejections in "
+                         "a row after which the next fix is applied regardless)")
+    if prob is None:
+        return None
+    p = float(prob)
+    if not 0.0 < p <= 1.0:
+        raise ValueError(f"fix_gate_prob {prob!r}: expected a probability in (0, 1] (the "
+                         "chi-square quantile a fix's NIS may reach; 1.0 or None: no gate)")
+    if p == 1.0:
+        return None
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(p, dims))
+
+
+def _report_gate(info: dict[str, Any], src: str, what: str) -> None:
+    """A warning naming the fixes the gate rejected and those applied by the reset rule."""
+    rej, forced = np.flatnonzero(info["rejected"]), np.flatnonzero(info["forced"])
+    if not (len(rej) or len(forced)):
+        return
+    t = info["t"]
+
+    def times(j: np.ndarray) -> str:
+        shown = ", ".join(f"{t[i]:.2f}" for i in j[:5])
+        return shown + (", ..." if len(j) > 5 else "") + " s"
+
+    msg = (f"{src}: {what}: {len(rej)} of {len(t)} fixes rejected by the innovation gate "
+           f"(NIS above {info['gate_threshold']:.1f}, the χ² {info['gate_prob']} quantile "
+           f"for {info['dims']}-D)")
+    if len(rej):
+        msg += f", at {times(rej)}"
+    if len(forced):
+        msg += (f"; {len(forced)} applied regardless after {info['gate_max_rejects']} "
+                f"rejections in a row (the INS had drifted beyond its covariance), at "
+                f"{times(forced)}")
+    warnings.warn(msg, NavigationWarning, stacklevel=5)
+
+
 def _fit_yaw(d_fix: np.ndarray, d_nav: np.ndarray) -> float:
     """Rotation (rad) about the vertical that best maps the (K, 2) displacements ``d_fix``
     onto ``d_nav`` in least squares."""
@@ -728,7 +784,9 @@ def _fuse_fixes(out: dict, args: tuple, params: dict, t: np.ndarray, dt_med: flo
                       "by time", NavigationWarning, stacklevel=4)
         idx = idx[order]
     info: dict[str, Any] = dict(used=0, skipped_invalid=int(bad.sum()),
-                                skipped_outside=int(outside.sum()), dims=dims)
+                                skipped_outside=int(outside.sum()), dims=dims,
+                                nis=np.empty(0), rejected=np.zeros(0, bool),
+                                forced=np.zeros(0, bool))
     if len(idx) < 2:
         warnings.warn(f"{src}: {what}: {len(idx)} usable fix(es); the first only defines the "
                       "origin of the fixes' frame, so the trajectory is not aided by them",
@@ -773,17 +831,24 @@ def _fuse_fixes(out: dict, args: tuple, params: dict, t: np.ndarray, dt_med: flo
     nav[:, 0] = p0[0] + c * d_fix[:, 0] - sn * d_fix[:, 1]
     nav[:, 1] = p0[1] + sn * d_fix[:, 0] + c * d_fix[:, 1]
     nav[:, 2] = p0[2] + (pf[idx, 2] - f0[2]) if dims == 3 else 0.0
+    gate = _fix_gate(s, dims)
     # The first fix is the origin, not a measurement: it carries no information here.
     res = _core.foot_ins(*args, params, fix_index=k[1:].astype(np.int64),
                          fix_pos=np.ascontiguousarray(nav[1:]),
                          fix_sigma=np.ascontiguousarray(sig[idx[1:]]), fix_dims=dims,
-                         fix_lever=None if lever is None else tuple(float(x) for x in lever))
+                         fix_lever=None if lever is None else tuple(float(x) for x in lever),
+                         fix_gate=gate, fix_gate_max_rejects=int(s.fix_gate_max_rejects))
     innov, var = res.pop("fix_innovation"), res.pop("fix_innovation_var")
     info.update(used=len(idx) - 1, yaw_rad=yaw, yaw_from=how, origin_fix=f0.copy(),
                 origin_nav=p0, origin_t=float(tf[idx[0]]), origin_index=int(k[0]),
                 correction=res.pop("fix_correction"), fix=idx[1:], index=k[1:],
                 t=tf[idx[1:]], pos_nav=nav[1:], sigma=sig[idx[1:]], innovation=innov,
-                innovation_var=var, lever_arm_m=lever)
+                innovation_var=var, lever_arm_m=lever, nis=res.pop("fix_nis"),
+                rejected=res.pop("fix_rejected"), forced=res.pop("fix_forced"),
+                gate_prob=None if gate is None else float(s.fix_gate_prob),
+                gate_threshold=math.inf if gate is None else gate,
+                gate_max_rejects=int(s.fix_gate_max_rejects))
+    _report_gate(info, src, what)
     return res, info
 
 
