@@ -905,7 +905,8 @@ fn gated_fix(ins: &mut FootIns, f: &PositionFix, gate: &FixGate, rejects: &mut u
     let Some(nis) = ins.fix_nis(&f.pos, f.sigma, f.dims, &f.lever) else {
         return FixResult::SKIPPED;
     };
-    let fails = gate.active() && !(nis <= gate.threshold);
+    // A NaN NIS (a covariance gone bad) fails the gate rather than pass it.
+    let fails = gate.active() && (nis > gate.threshold || nis.is_nan());
     if fails && *rejects < gate.max_rejects {
         *rejects += 1;
         let mut r = FixResult::SKIPPED;
