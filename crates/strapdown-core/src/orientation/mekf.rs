@@ -203,12 +203,16 @@ pub struct Mekf {
     acc_time: f64,
     gyr_rest_lp: Vec3,
     acc_rest_lp: Vec3,
+    /// Samples the rest low-passes have seen (they start as running means).
+    rest_n: f64,
     rest_time: f64,
     /// The current quiet stretch (gyro and accelerometer near their low-passed values): its
     /// duration, s, and the low-passed specific force at its start (sensor frame; its
     /// direction is the gravity direction then).
     quiet_time: f64,
     quiet_up0: Vec3,
+    /// The bias estimate when the quiet stretch began (rad/s).
+    quiet_b0: Vec3,
     /// The low-passed rate when the accelerometer proved the stretch still (rad/s), while that
     /// proof holds.
     still_gl: Option<Vec3>,
@@ -438,9 +442,11 @@ impl Mekf {
             acc_time: 0.0,
             gyr_rest_lp: [0.0; 3],
             acc_rest_lp: [0.0; 3],
+            rest_n: 0.0,
             rest_time: 0.0,
             quiet_time: 0.0,
             quiet_up0: [0.0; 3],
+            quiet_b0: [0.0; 3],
             still_gl: None,
             mag_rest_lp: None,
             quiet_m0: [0.0; 3],
@@ -762,6 +768,11 @@ impl Mekf {
     ) -> bool {
         let (rest_gyr, rest_acc) = (self.params.rest_gyr, self.params.rest_acc);
         let rest_min = self.params.rest_min;
+        // Running means first (as the accelerometer window starts): low-passes started at
+        // zero would take ~3·rest_tau to forget 1 g (and a large gyro offset), delaying the
+        // first rest — often the recording's initial one, where the bias is learnt — by 1.5 s.
+        self.rest_n += 1.0;
+        let k = k.max(1.0 / self.rest_n);
         let (gl, al) = (&mut self.gyr_rest_lp, &mut self.acc_rest_lp);
         let mut dg = 0.0;
         for i in 0..3 {
@@ -829,6 +840,7 @@ impl Mekf {
         }
         if self.quiet_time == 0.0 {
             self.quiet_up0 = *al; // normalised below, only when the direction is needed
+            self.quiet_b0 = self.bias;
             self.quiet_mag_ok = !self.mag_rejected && self.mag_rest_lp.is_some();
             if let Some(ml) = self.mag_rest_lp {
                 self.quiet_m0 = ml;
@@ -879,7 +891,11 @@ impl Mekf {
         if prior_ok {
             return true;
         }
-        let e = [gl[0] - b[0], gl[1] - b[1], gl[2] - b[2]];
+        // Against the bias believed when the stretch began: the inclination updates during the
+        // stretch already move `b` towards `gl` (they see no tilt either), which would
+        // otherwise shrink the predicted turn as fast as the time grows.
+        let b0 = &self.quiet_b0;
+        let e = [gl[0] - b0[0], gl[1] - b0[1], gl[2] - b0[2]];
         let turn = crate::quat::norm3(&crate::quat::cross(&u, &e)) * self.quiet_time;
         // Twice the tolerance: a real rotation would have moved the direction past it.
         if fixed && self.quiet_time >= pr.rest_tau && turn > 2.0 * tol {
