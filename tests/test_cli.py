@@ -224,7 +224,10 @@ def test_simulate_and_track_arguments_out_of_range(tmp_path, capsys):
 def test_format_option_forces_a_reader(tmp_path, capsys):
     src = _sim(tmp_path)
     assert main(["orient", str(src), "--format", "tum", "-o", str(tmp_path / "o.csv")]) == 2
-    _one_error_line(capsys.readouterr().err, "sim.csv: line 4")
+    # The TUM reader fails on the first data-like line: the CSV header row, after the comments.
+    lines = src.read_text().splitlines()
+    header = next(i for i, ln in enumerate(lines) if not ln.startswith("#")) + 1
+    _one_error_line(capsys.readouterr().err, f"sim.csv: line {header}")
     assert main(["orient", str(src), "--format", "strapdown_csv", "-o",
                  str(tmp_path / "o.csv")]) == 0
 

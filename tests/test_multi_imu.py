@@ -165,10 +165,11 @@ def _total_rmse_deg(rec) -> float:
 def test_fused_orientation_beats_each_imu_on_the_report_walk(walk_rig):
     fused = _total_rmse_deg(sd.fuse_imus(walk_rig.imus))
     alone = [_total_rmse_deg(r) for r in walk_rig]
-    # The ready models' gyro offsets (up to 10 °/s on the LSM9DS1) are the larger error
-    # alone; fused, they are measured at rest and removed.
-    assert fused < 0.5 * min(alone), (fused, alone)
-    assert fused < 3.0
+    # Alone, the filter learns the ready models' raw gyro offsets (up to 10 °/s on the
+    # LSM9DS1) itself at the 2.7 s initial rest (their meta says uncalibrated); fused, they are
+    # removed before and the three sensors' noise averages.
+    assert fused < min(alone), (fused, alone)
+    assert fused < 2.0
 
 
 def _integrated_rmse_deg(rec) -> float:

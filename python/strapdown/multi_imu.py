@@ -534,5 +534,15 @@ def fuse_imus(recordings: Sequence[Recording], *, reference: int = 0,
     names = "+".join(r.sensor or "?" for r in recs)
     meta = dict(ref.meta)
     meta["fusion"] = fusion
+    # The fused gyro is calibrated where every input either was or had its rest bias removed.
+    removed = [remove_gyro_bias and b is not None for b in bias_own]
+    states = [True if rm else r.meta.get("gyr_calibrated") for r, rm in zip(recs, removed,
+                                                                             strict=True)]
+    if False in states:
+        meta["gyr_calibrated"] = False
+    elif all(x is True for x in states):
+        meta["gyr_calibrated"] = True
+    else:
+        meta.pop("gyr_calibrated", None)
     return Recording(t=t, gyr=g_f, acc=a_f, mag=m_f, sensor=f"fused({names})",
                      source=ref.source, truth=base.truth, valid=valid, meta=meta)

@@ -307,6 +307,16 @@ class MekfSettings(_Settings):
             MEMS gyro; larger biases are still learnt (at rest at once, in motion slowly). 0.2.
         bias_clip_dps: largest believed bias per axis, °/s (also the largest mean rate that can
             count as rest). 2.0.
+        gyro_calibrated: whether the gyroscope's offset was removed before the filter (by the
+            sensor's firmware or OS, as in phones and commercial IMUs, or by
+            :meth:`strapdown.calibration.Calibration.apply`). ``None`` (default): from the
+            recording, ``meta["gyr_calibrated"]`` (readers and the simulator set it; absent
+            counts as calibrated), else calibrated. ``False`` uses ``raw_bias_init_dps`` and
+            ``raw_bias_clip_dps`` in place of ``bias_init_dps`` and ``bias_clip_dps``.
+        raw_bias_init_dps: initial bias 1σ of an uncalibrated gyro, °/s: zero-rate offsets of
+            hobby MEMS gyros are 0.2–10 °/s (report §4.2.2: ICM-20948 and BNO055 up to 1.1 °/s,
+            LSM9DS1 4.4–9.8 °/s; datasheet tolerances ±1 to ±30 °/s). 3.0.
+        raw_bias_clip_dps: largest believed bias per axis of an uncalibrated gyro, °/s. 30.
         gyro_scale_init: initial 1σ of the per-axis gyro scale-factor error (relative), a
             state of the filter: the sensitivity left by a calibrated MEMS gyro's calibration
             (0.5 %), which at 300 °/s drifts the attitude by 1.5 °/s. 0.005 (0: scale not
@@ -365,6 +375,9 @@ class MekfSettings(_Settings):
     bias_rw_dps_rts: float = 0.005
     bias_init_dps: float = 0.2
     bias_clip_dps: float = 2.0
+    gyro_calibrated: bool | None = None
+    raw_bias_init_dps: float = 3.0
+    raw_bias_clip_dps: float = 30.0
     gyro_scale_init: float = 0.005
     gyro_scale_rw_rts: float = 1e-5
     gyro_scale_clip: float = 0.05
@@ -392,7 +405,7 @@ class MekfSettings(_Settings):
     init: Init = "acc_mag"
 
     _positive: ClassVar = ("gyro_noise_dps_rthz", "bias_init_dps", "bias_clip_dps",
-                           "gyro_scale_acc_max_ms2",
+                           "raw_bias_init_dps", "raw_bias_clip_dps", "gyro_scale_acc_max_ms2",
                            "bias_freeze_gyr_dps", "tau_acc_s",
                            "acc_noise_deg", "acc_motion_ms2", "tau_mag_s", "mag_noise_deg",
                            "rest_tau_s", "rest_gyr_dps", "rest_acc_ms2", "rest_bias_noise_dps",
@@ -402,12 +415,29 @@ class MekfSettings(_Settings):
                                "mag_new_first_s", "mag_new_min_gyr_dps", "mag_max_reject_s",
                                "update_interval_s")
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.gyro_calibrated not in (None, True, False):
+            raise ValueError(f"MekfSettings: gyro_calibrated must be True, False or None, "
+                             f"got {self.gyro_calibrated!r}")
+
+    def for_recording(self, rec: Recording) -> MekfSettings:
+        """These settings with ``gyro_calibrated`` taken from ``rec.meta["gyr_calibrated"]``
+        when it is ``None`` here (an explicit value is kept)."""
+        state = rec.meta.get("gyr_calibrated") if isinstance(rec.meta, dict) else None
+        if self.gyro_calibrated is not None or state is None:
+            return self
+        return dataclasses.replace(self, gyro_calibrated=bool(state))
+
     def to_core(self) -> dict[str, Any]:
         r = math.radians
+        raw = self.gyro_calibrated is False
+        b_init, b_clip = ((self.raw_bias_init_dps, self.raw_bias_clip_dps) if raw
+                          else (self.bias_init_dps, self.bias_clip_dps))
         return {
             "gyro_noise": r(self.gyro_noise_dps_rthz), "gyro_scale_noise": self.gyro_scale_noise,
-            "bias_rw": r(self.bias_rw_dps_rts), "bias_init": r(self.bias_init_dps),
-            "bias_clip": r(self.bias_clip_dps), "scale_init": float(self.gyro_scale_init),
+            "bias_rw": r(self.bias_rw_dps_rts), "bias_init": r(b_init),
+            "bias_clip": r(b_clip), "scale_init": float(self.gyro_scale_init),
             "scale_rw": float(self.gyro_scale_rw_rts), "scale_clip": float(self.gyro_scale_clip),
             "scale_acc_max": float(self.gyro_scale_acc_max_ms2),
             "bias_freeze_gyr": r(self.bias_freeze_gyr_dps), "tau_acc": float(self.tau_acc_s),
@@ -704,6 +734,8 @@ def estimate_orientation(gyr_or_rec: Recording | Any, acc: Any = None, mag: Any 
     gyr, acc, mag, timing, tt = _prepare(gyr_or_rec, acc, mag, rate, t, method,
                                          warn=method != "mekf")
     if method == "mekf":
+        if isinstance(gyr_or_rec, Recording):
+            s = s.for_recording(gyr_or_rec)
         try:
             out = _core.mekf_batch(s.to_core(), gyr, acc, mag, offline=bool(offline), **timing)
         except ValueError as e:
@@ -761,6 +793,7 @@ def estimate_orientation_many(recordings: Sequence[Recording] | Any, acc: Any = 
                                      method=method, offline=offline, settings=s)
                 for g_, a_, m_, _, t_ in items]
     prepared = []
+    per_rec: list[MekfSettings] = []
     for k, (g_, a_, m_, _, t_) in enumerate(items):
         try:
             gyr, acc_, mag_, timing, tt = _prepare(g_, a_, m_, None if a_ is None else rate,
@@ -768,13 +801,21 @@ def estimate_orientation_many(recordings: Sequence[Recording] | Any, acc: Any = 
         except ValueError as e:
             raise ValueError(f"recording {k}: {e}") from None
         prepared.append((gyr, acc_, mag_, timing.get("rate"), timing.get("t"), tt))
-    try:
-        outs = _core.mekf_many(s.to_core(), [p[:5] for p in prepared], offline=bool(offline),
-                               threads=int(threads))
-    except ValueError as e:
-        raise ValueError(f"estimate_orientation_many('mekf'): {e}") from None
-    return [_mekf_result(o, p[5], s, bool(offline), p[:3])
-            for o, p in zip(outs, prepared, strict=True)]
+        per_rec.append(s.for_recording(g_) if isinstance(g_, Recording) else s)
+    # One core call per distinct setting (recordings may differ in their gyro's calibration
+    # state); each call spreads its recordings over the cores.
+    outs: list[Any] = [None] * len(prepared)
+    for sk in dict.fromkeys(per_rec):
+        idx = [k for k, x in enumerate(per_rec) if x == sk]
+        try:
+            got = _core.mekf_many(sk.to_core(), [prepared[k][:5] for k in idx],
+                                  offline=bool(offline), threads=int(threads))
+        except ValueError as e:
+            raise ValueError(f"estimate_orientation_many('mekf'): {e}") from None
+        for k, o in zip(idx, got, strict=True):
+            outs[k] = o
+    return [_mekf_result(o, p[5], sk, bool(offline), p[:3])
+            for o, p, sk in zip(outs, prepared, per_rec, strict=True)]
 
 
 def tilt_angles(acc: Any, mag: Any = None) -> np.ndarray:

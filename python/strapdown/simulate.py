@@ -636,7 +636,9 @@ def _simulate_at(motion: Motion, m: ImuModel, t: np.ndarray, rate: float, seed: 
     return Recording(t=t, gyr=gyr, acc=acc, mag=mag, sensor=m.name,
                      source=f"simulate:{motion.name}", truth=truth,
                      meta={"simulated": True, "seed": seed, "rate_hz": rate,
-                           "motion": motion.name})
+                           "motion": motion.name,
+                           # A model with a gyro offset is an uncalibrated sensor.
+                           "gyr_calibrated": not np.any(np.asarray(m.gyr.bias, float))})
 
 
 # ------------------------------------------------------------------------------- several IMUs

@@ -119,8 +119,9 @@ class Calibration:
 
     def apply(self, recording: Recording) -> Recording:
         """A copy of ``recording`` with its sensors corrected; ``meta["calibration"]`` says
-        which. A magnetometer correction for a recording without one is skipped with a
-        warning; a level-only magnetometer calibration is applied with a warning."""
+        which (and ``meta["gyr_calibrated"]`` becomes True when the gyroscope was). A
+        magnetometer correction for a recording without one is skipped with a warning; a
+        level-only magnetometer calibration is applied with a warning."""
         rec = replace(recording, meta=dict(recording.meta))
         done = []
         for key in ("acc", "gyr", "mag"):
@@ -138,6 +139,8 @@ class Calibration:
             setattr(rec, key, self.correct(key, x))
             done.append(f"{key}: {self.sensors[key].get('method', 'unnamed method')}")
         rec.meta["calibration"] = {"sensor": self.sensor, "date": self.date, "applied": done}
+        if any(d.startswith("gyr:") for d in done):
+            rec.meta["gyr_calibrated"] = True  # the orientation filter's bias prior follows
         return rec
 
 

@@ -20,6 +20,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="orientation method (default: mekf, the error-state Kalman filter)")
     p.add_argument("--offline", action="store_true",
                    help="mekf only: forward-backward smoother over the whole recording")
+    p.add_argument("--gyro", choices=("calibrated", "raw"),
+                   help="mekf: whether the gyroscope's offset was removed before (phones, "
+                   "commercial IMUs, a strapdown calibration) or is raw (hobby boards); sets "
+                   "the bias prior (default: what the file says, else calibrated)")
     p.add_argument("-o", "--output", help="CSV to write (default: <file>.orient.csv here)")
     p.add_argument("--plot", nargs="?", const="", metavar="PNG",
                    help="also write a plot of roll/pitch/yaw (with the rest and "
@@ -53,6 +57,8 @@ def _orient(args: argparse.Namespace, rep) -> int:
     if args.plot:
         check_plot(args.plot)
     rec = load_inertial(args.file, args.format)
+    if args.gyro:
+        rec.meta["gyr_calibrated"] = args.gyro == "calibrated"
     print(rec)
     ori = sd.estimate_orientation(rec, method=args.method, offline=args.offline)
     if rep is not None:

@@ -180,7 +180,9 @@ class Recorder:
             dropped = int(a["gap"][1:].sum())
             meta = {"format": "strapdown-stream", "seq": a["seq"], "host_time": a["host_time"],
                     "gaps": [(float(a["t"][i]), int(a["gap"][i])) for i in gaps],
-                    "device_id": info.get("device_id"), "dropped": dropped}
+                    "device_id": info.get("device_id"), "dropped": dropped,
+                    # The firmware streams the sensor's raw output (no offset removed).
+                    "gyr_calibrated": False}
             rec = Recording(t=a["t"], gyr=a["gyr"], acc=a["acc"], mag=mag, sensor=name,
                             source=f"stream sensor {k}", valid=finite, meta=meta)
             out[k] = rec

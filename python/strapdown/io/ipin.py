@@ -339,6 +339,8 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE") -> Recording:
                  "stop_limited_by": e_by, "dropped_at_start": n_before,
                  "dropped_at_end": n_after},
         "file_units": {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT", "pressure": "mbar"},
+        # Android's calibrated gyroscope stream: the OS removes the offset.
+        "gyr_calibrated": True,
     }
     sensor = " ".join(v for v in (info.get("Manufacturer", ""), info.get("Model", "")) if v)
     return Recording(t=t, gyr=np.ascontiguousarray(gyr), acc=np.ascontiguousarray(acc),

@@ -235,6 +235,8 @@ def read(path: Path) -> Recording:
                  "stop_limited_by": e_by, "dropped_at_start": int(np.argmax(keep)),
                  "dropped_at_end": int(len(keep) - 1 - np.flatnonzero(keep)[-1])},
         "file_units": {"t": "Unix ms", "acc": "m/s^2", "gyr": "rad/s", "mag": "uT"},
+        # Android's calibrated gyroscope stream: the OS removes the offset.
+        "gyr_calibrated": True,
     }
     return Recording(t=t, gyr=gyr, acc=streams["acc"]["v"][keep], mag=mag, sensor=sensor,
                      source=name, truth=truth, valid=valid, meta=meta)

@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from ..recording import Recording
-from ._clean import clean_time_series, column_floats, split_fields
+from ._clean import RepairWarning, clean_time_series, column_floats, split_fields
 from ._common import ReadError, decode_text, read_bytes
 
 __all__ = ["CHANNELS", "UNITS", "FORMAT_TAG", "read", "sniff", "write_csv"]
@@ -246,17 +247,30 @@ def read(path: Path, *, units: Mapping[str, str] | None = None) -> Recording:
     meta = {"format": "strapdown-csv", "file_units": file_units, "header": info, "repairs": notes}
     if ignored:
         meta["ignored_columns"] = ignored
+    if "gyr_calibrated" in info:
+        state = _BOOL.get(info["gyr_calibrated"].lower())
+        if state is None:
+            msg = (f"{name}: header '# gyr_calibrated: {info['gyr_calibrated']}' is not true "
+                   "or false; ignored (the gyroscope counts as calibrated)")
+            notes.append(msg)
+            warnings.warn(msg, RepairWarning, stacklevel=2)
+        else:
+            meta["gyr_calibrated"] = state
     return Recording(
         t=t, gyr=stack(_REQUIRED[1:4]), acc=stack(_REQUIRED[4:7]),
         mag=stack(_MAG) if mag_have else None, pressure=chans.get("pressure"),
         sensor=info.get("sensor", ""), source=str(path), valid=valid, meta=meta)
 
 
+_BOOL = {"true": True, "yes": True, "1": True, "false": False, "no": False, "0": False}
+
+
 def _arrays(rec_or_arrays) -> dict[str, np.ndarray | None]:
     if isinstance(rec_or_arrays, Recording):
         r = rec_or_arrays
         return {"t": r.t, "gyr": r.gyr, "acc": r.acc, "mag": r.mag, "pressure": r.pressure,
-                "valid": r.valid, "sensor": r.sensor}
+                "valid": r.valid, "sensor": r.sensor,
+                "gyr_calibrated": r.meta.get("gyr_calibrated")}
     if isinstance(rec_or_arrays, Mapping):
         return dict(rec_or_arrays)
     raise TypeError("write_csv: expected a Recording or a mapping with keys t, gyr, acc "
@@ -268,8 +282,10 @@ def write_csv(rec_or_arrays, path, *, comments: Mapping[str, str] | None = None)
     ``acc`` (N, 3) m/s² and optional ``mag`` (N, 3) µT, ``pressure`` (N,) hPa, ``valid`` (N,)
     bool, ``sensor`` str) as strapdown CSV. Floats are written with ``repr`` (shortest text
     that reads back to the same float64), so :func:`read` returns identical arrays. A
-    ``valid`` column is written only if some sample is invalid. ``comments`` adds
-    ``# key: value`` lines. Returns the path."""
+    ``valid`` column is written only if some sample is invalid. A Recording's
+    ``meta["gyr_calibrated"]`` (or the mapping's ``gyr_calibrated``) is kept as a
+    ``# gyr_calibrated: true|false`` line. ``comments`` adds ``# key: value`` lines. Returns the
+    path."""
     a = _arrays(rec_or_arrays)
     t = np.asarray(a["t"], dtype=np.float64)
     n = len(t)
@@ -301,6 +317,8 @@ def write_csv(rec_or_arrays, path, *, comments: Mapping[str, str] | None = None)
     head = [f"# {FORMAT_TAG}"]
     if a.get("sensor"):
         head.append(f"# sensor: {a['sensor']}")
+    if a.get("gyr_calibrated") is not None:
+        head.append(f"# gyr_calibrated: {str(bool(a['gyr_calibrated'])).lower()}")
     for k, v in (comments or {}).items():
         head.append(f"# {k}: {v}")
     head.append(",".join(header))
