@@ -176,7 +176,7 @@ def test_builtin_figures_match_an_independent_computation(monkeypatch):
             assert all(np.isfinite(v) and v > 1e4 for v in r.speed.values()), r.label
     # mekf's RMSE recomputed with scipy: angle of q_est q_true⁻¹ after the initial rest.
     rec = simulated_recording(poses=3)
-    q = sd.estimate_orientation(rec.gyr, rec.acc, rec.mag, t=rec.t, method="mekf").quat_wxyz
+    q = sd.estimate_orientation(rec, method="mekf").quat_wxyz  # its gyro is uncalibrated
     first = np.flatnonzero(rec.truth.movement)[0]
     e = (Rotation.from_quat(q[first:, [1, 2, 3, 0]])
          * Rotation.from_quat(rec.truth.quat_wxyz[first:, [1, 2, 3, 0]]).inv())

@@ -156,7 +156,8 @@ def simulated_recording(poses: int = 20, rate_hz: float = 100.0, seed: int = 0) 
 
     The accelerometer and magnetometer are calibrated (no bias, scale or hard/soft iron): an
     accelerometer bias of 0.03 g alone tilts every method by ~1.7°, which would hide the
-    differences between filters. The gyroscope keeps its bias, noise and quantisation."""
+    differences between filters. The gyroscope keeps its bias (the report's raw offsets, up to
+    1.1 °/s: ``meta["gyr_calibrated"]`` is False), noise and quantisation."""
     import strapdown as sd
     from strapdown.simulate import Motion, imu_model
 
@@ -184,8 +185,10 @@ def _ours(method: str, offline: bool = False) -> Runner:
 
     def run(rec: Recording) -> np.ndarray:
         gyr, acc, mag = _arrays(rec)
+        # Arrays lose the recording's gyro calibration state; mekf's bias prior depends on it.
+        kw = {"gyro_calibrated": rec.meta.get("gyr_calibrated")} if method == "mekf" else {}
         return sd.estimate_orientation(gyr, acc, mag, t=rec.t, method=method,
-                                       offline=offline).quat_wxyz
+                                       offline=offline, **kw).quat_wxyz
     return run
 
 
