@@ -86,12 +86,32 @@ def test_accel_refuses_non_numbers_and_too_few_finite_samples(poses):
         _quiet(sd.calibrate_accelerometer, poses.acc, poses.t, gyr=g)
 
 
-def test_static_intervals_refuses_what_it_would_misread(poses):
+def test_static_intervals_reads_a_window_with_a_non_finite_sample_as_motion(poses):
+    clean = static_intervals(poses.acc, 100.0)
+    assert len(clean) == 12
+    half = 25  # the 0.5 s window at 100 Hz
+    # A NaN inside the fourth pose (9-11 s) splits it into two parts shorter than 1 s; the
+    # kernel used to give 0 there and, through its prefix sums, at every later sample.
     x = poses.acc.copy()
-    assert len(static_intervals(x, 100.0)) == 12
-    x[500] = np.nan
-    with pytest.raises(CalibrationError, match="x sample 500 is not finite"):
-        static_intervals(x, 100.0)
+    x[1000] = np.nan
+    got = static_intervals(x, 100.0)
+    assert got == clean[:3] + clean[4:]
+    assert not any(a <= 1000 + half and b > 1000 - half for a, b in got)
+    # the same through `other`, with an Inf on one axis
+    g = poses.gyr.copy()
+    g[1000, 2] = np.inf
+    with_gyr = static_intervals(poses.acc, 100.0, other=poses.gyr)
+    got = static_intervals(poses.acc, 100.0, other=g)
+    assert got == with_gyr[:3] + with_gyr[4:]
+    # a NaN first sample (the kernel's reference) costs the first pose half a window only
+    x = poses.acc.copy()
+    x[0] = np.nan
+    got = static_intervals(x, 100.0)
+    assert got[0] == (half + 1, clean[0][1]) and got[1:] == clean[1:]
+    assert static_intervals(np.full((300, 3), np.nan), 100.0) == []
+
+
+def test_static_intervals_checks_its_arguments(poses):
     with pytest.raises(CalibrationError, match="other has shape"):
         static_intervals(poses.acc, 100.0, other=poses.gyr[:-1])
     with pytest.raises(CalibrationError, match=r"x has shape \(\d+, 2\)"):
@@ -118,6 +138,35 @@ def test_gyro_warns_for_dropped_acc_rows_and_checks_its_arguments(poses):
     for bad in (0.0, -1.0, float("nan"), "1"):
         with pytest.raises(CalibrationError, match="min_rest_s"):
             sd.calibrate_gyroscope(still.gyr, still.t, min_rest_s=bad)
+
+
+def test_gyro_refuses_a_recording_shorter_than_min_rest_s(poses):
+    still = poses.slice(0, 180)
+    with pytest.raises(CalibrationError, match=r"span 0\.15 s \(15 samples at 100 Hz\), "
+                       r"shorter than min_rest_s = 1 s"):
+        sd.calibrate_gyroscope(still.gyr[:15], still.t[:15])
+    # leading dropped rows do not count: 110 samples of which the first 20 are NaN span 0.9 s
+    w = still.gyr[:110].copy()
+    w[:20] = np.nan
+    with pytest.raises(CalibrationError, match=r"span 0\.9 s .* min_rest_s = 1 s"):
+        _quiet(sd.calibrate_gyroscope, w, still.t[:110])
+    # exactly min_rest_s, or a shorter minimum asked for: eq 3.25 over every sample
+    for n, m in ((100, 1.0), (15, 0.1)):
+        cal = sd.calibrate_gyroscope(still.gyr[:n], still.t[:n], min_rest_s=m)
+        assert cal.method == "static mean" and cal.n_samples == n
+        np.testing.assert_allclose(cal.bias, still.gyr[:n].mean(axis=0), rtol=1e-12)
+
+
+def test_gyro_a_nan_gap_after_a_turn_is_not_read_as_rest(poses):
+    # 2 s rest, half a turn (~4 rad/s), then 20 s of NaN: a gap filled with copies of the
+    # last turn sample read as the only rest, which the dropped rows then emptied
+    w = np.vstack([poses.gyr[:250], np.full((2000, 3), np.nan)])
+    cal, msgs = _quiet(sd.calibrate_gyroscope, w, rate=100.0)
+    assert any("dropped 2000 of 2250" in m for m in msgs), msgs
+    assert cal.method == "rest phases" and 150 <= cal.n_samples <= 200
+    # the mean of the first rest, within 5 standard errors of the simulated bias
+    np.testing.assert_allclose(cal.bias, w[:cal.n_samples].mean(axis=0), rtol=1e-12)
+    assert np.all(np.abs(cal.bias - GYR_BIAS) < 5 * cal.bias_std), (cal.bias, cal.bias_std)
 
 
 def test_gyro_bias_from_rest_phases_with_a_nan_first_sample(poses):

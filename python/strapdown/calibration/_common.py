@@ -89,8 +89,9 @@ def _floats(x, name: str, expected: str) -> np.ndarray:
 
 def bridge(keep: np.ndarray) -> np.ndarray:
     """Row indices that replace each dropped row (``keep`` False) by the last kept one before
-    it, or by the first kept one for rows before any: rest detection needs an unbroken series
-    and must never see a dropped (non-finite) row."""
+    it, or by the first kept one for rows before any. For rest detection prefer setting
+    dropped rows to NaN (:func:`static_intervals` reads windows holding them as motion): a
+    long run of copies has no spread and reads as rest."""
     idx = np.maximum.accumulate(np.where(keep, np.arange(len(keep)), -1))
     first = int(np.argmax(keep)) if keep.any() else 0
     return np.where(idx < 0, first, idx)
@@ -147,8 +148,10 @@ def static_intervals(x: np.ndarray, rate: float, *, other: np.ndarray | None = N
     ``other`` too when given (e.g. the gyroscope); the centred window already keeps half a
     window away from motion. Intervals must last ``min_duration_s``. ``x_max``/``other_max``
     cap the threshold so that a recording without any rest does not take its calmest motion
-    for one. Non-finite samples, mismatched shapes or a non-positive rate raise
-    :class:`CalibrationError` (a NaN would read as rest to the end of the series)."""
+    for one. A window holding a non-finite sample (NaN/Inf on any axis of ``x`` or ``other``)
+    is never rest: mark a dropped sample with NaN rather than a copy of its neighbour, which
+    would read as still. Mismatched shapes or a non-positive rate raise
+    :class:`CalibrationError`."""
     if not (np.isfinite(rate) and rate > 0):
         raise CalibrationError(f"static_intervals: rate must be a positive number of Hz, got "
                                f"{rate}")
@@ -160,20 +163,21 @@ def static_intervals(x: np.ndarray, rate: float, *, other: np.ndarray | None = N
         if other.shape != x.shape:
             raise CalibrationError(f"static_intervals: other has shape {other.shape}, "
                                    f"expected {x.shape} like x")
-    for nm, arr in (("x", x), ("other", other)):
-        if arr is not None and not np.isfinite(arr).all():
-            bad = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
-            raise CalibrationError(f"static_intervals: {nm} sample {bad} is not finite; drop "
-                                   "or bridge such samples first")
     half = max(1, int(round(window_s * rate / 2)))
     ok = np.ones(len(x), bool)
     for arr, cap in ((x, x_max), (other, other_max)):
         if arr is None:
             continue
+        # +inf where the window holds a non-finite sample
         s = _core.moving_std(np.ascontiguousarray(arr, dtype=np.float64), half)
-        level = np.percentile(s, 10)
-        floor = 1e-6 * max(1.0, float(np.median(np.linalg.norm(arr, axis=1))))
-        ok &= s <= min(max(factor * level, floor), cap)
+        known = np.isfinite(s)
+        if not known.any():
+            ok[:] = False
+            continue
+        level = np.percentile(s[known], 10)
+        rows = np.isfinite(arr).all(axis=1)
+        floor = 1e-6 * max(1.0, float(np.median(np.linalg.norm(arr[rows], axis=1))))
+        ok &= known & (s <= min(max(factor * level, floor), cap))
     edges = np.flatnonzero(np.diff(np.r_[0, ok.astype(np.int8), 0]))
     out = []
     for a, b in zip(edges[::2], edges[1::2], strict=True):

@@ -14,7 +14,6 @@ from ._common import (
     GYR_REST_MAX,
     CalibrationError,
     CalibrationWarning,
-    bridge,
     clean_triad,
     companion_triad,
     rate_of,
@@ -57,9 +56,10 @@ def calibrate_gyroscope(gyr, t=None, *, acc=None, rate: float | None = None,
 
     If the whole recording is at rest (≥ 95 % of it detected as such) this is the report's
     eq 3.25, the mean of every sample; otherwise the mean over the rest phases (≥
-    ``min_rest_s`` each). Raises :class:`CalibrationError` when no rest is found, for an
-    ``acc`` whose shape differs from ``gyr``'s or a ``min_rest_s`` that is not positive;
-    samples with non-finite ``gyr`` or ``acc`` are dropped with a :class:`CalibrationWarning`.
+    ``min_rest_s`` each). Raises :class:`CalibrationError` when no rest is found, when the
+    usable samples span less than ``min_rest_s``, for an ``acc`` whose shape differs from
+    ``gyr``'s or a ``min_rest_s`` that is not positive; samples with non-finite ``gyr`` or
+    ``acc`` are dropped with a :class:`CalibrationWarning`.
     """
     if not (isinstance(min_rest_s, numbers.Real) and np.isfinite(min_rest_s)
             and min_rest_s > 0):
@@ -78,10 +78,13 @@ def calibrate_gyroscope(gyr, t=None, *, acc=None, rate: float | None = None,
         if keep.sum() < 10:
             raise CalibrationError(f"gyr: {keep.sum()} samples of {len(w)} have finite gyr "
                                    "and acc, need at least 10")
-    idx = bridge(keep)
+    _check_duration(keep, fs, min_rest_s)
+    # Dropped rows reach the detector as NaN, so windows holding them are not rest; a copy of
+    # a neighbour would be (a gap after a turn read as a rest at the turn's rate).
+    masked = np.where(keep[:, None], w, np.nan)
     if acc is not None:
-        other = acc[idx]
-    iv = static_intervals(w[idx], fs, other=other, min_duration_s=min_rest_s,
+        other = np.where(keep[:, None], acc, np.nan)
+    iv = static_intervals(masked, fs, other=other, min_duration_s=min_rest_s,
                           x_max=GYR_REST_MAX, other_max=ACC_REST_MAX)
     rest = np.zeros(len(w), bool)
     for a, b in iv:
@@ -99,6 +102,17 @@ def calibrate_gyroscope(gyr, t=None, *, acc=None, rate: float | None = None,
     std = x.std(axis=0)
     return GyroCalibration(method, x.mean(axis=0), int(sel.sum()), std,
                            std / np.sqrt(len(x)), frac)
+
+
+def _check_duration(keep: np.ndarray, fs: float, min_rest_s: float) -> None:
+    # Too short to tell a rest from a slow motion: a "static mean" over it would be a guess.
+    rows = np.flatnonzero(keep)
+    span = (rows[-1] - rows[0] + 1) / fs
+    if span < min_rest_s:
+        raise CalibrationError(f"gyroscope calibration: the usable samples span {span:.3g} s "
+                               f"({len(rows)} samples at {fs:g} Hz), shorter than min_rest_s "
+                               f"= {min_rest_s:g} s; record the sensor lying still for longer "
+                               "or lower min_rest_s")
 
 
 def _looks_static(x: np.ndarray) -> bool:
