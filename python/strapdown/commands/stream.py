@@ -43,7 +43,9 @@ class LiveView:
         if part is None:
             return
         if self.filter is None:
-            self.filter = Mekf(rate=100.0)
+            # The firmware streams raw sensor output, as the recorded file says
+            # (meta["gyr_calibrated"] False): the same bias prior live.
+            self.filter = Mekf(rate=100.0, gyro_calibrated=False)
         for i in range(len(part["t"])):
             t = float(part["t"][i])
             dt = None if self.t_prev is None else t - self.t_prev
