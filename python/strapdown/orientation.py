@@ -703,8 +703,9 @@ def estimate_orientation(gyr_or_rec: Recording | Any, acc: Any = None, mag: Any 
 
     Args:
         gyr_or_rec: a :class:`~strapdown.Recording` (its ``t``, ``gyr``, ``acc``, ``mag`` and
-            ``valid`` are used; give no ``acc``/``mag``/``rate``/``t`` then), or gyroscope
-            samples (N, 3) rad/s.
+            ``valid`` are used, and for ``"mekf"`` its ``meta["gyr_calibrated"]`` unless
+            ``gyro_calibrated`` is given; give no ``acc``/``mag``/``rate``/``t`` then), or
+            gyroscope samples (N, 3) rad/s.
         acc: (N, 3) specific force, m/s².
         mag: (N, 3) magnetic field, µT, or None for a 6-D estimate (yaw then starts at 0 and
             follows the gyroscope).
