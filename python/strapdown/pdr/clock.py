@@ -1,0 +1,271 @@
+"""Do a phone's gyroscope and its other sensors share a clock? Time offsets measured from the
+signals themselves.
+
+A sensor that measures a vector fixed in the navigation frame (gravity for the accelerometer
+at quasi-static moments, the Earth's field for the magnetometer) sees its direction ``u`` in
+the sensor frame turn as ``du/dt = −ω × u``; so ``v = du/dt × u`` is the rotation rate about
+the axes perpendicular to ``u`` as that sensor saw it. :func:`gyro_offset` finds the shift of
+the gyroscope's time stamps that best correlates the gyroscope's rate (its component
+perpendicular to ``u``) with ``v``, both low-passed by the same zero-phase filter (so the
+filter adds no lag), with a sub-sample estimate and an uncertainty from separate segments.
+:func:`fit_gyro_matrix` fits the same relation with a 3×3 matrix on the gyroscope (scale and
+axis errors). :func:`stream_lag` measures the lag between two streams of the same quantity
+(e.g. Android's TYPE_GYROSCOPE against TYPE_GYROSCOPE_UNCALIBRATED) and their gain by
+frequency band (a low-passed copy loses gain at high frequency).
+
+Sign convention everywhere: ``offset_s > 0`` means the gyroscope's (or the second stream's)
+stamps are late: its reading stamped ``t`` describes the motion at ``t − offset_s``;
+correct it with ``t_gyr − offset_s``.
+
+Caveat measured on the shared phone logs (docs/handheld.md, round 16): the accelerometer's
+direction is also turned by the hand's linear acceleration (for a phone waved about the
+wrist, ``α × r`` is in quadrature with ``ω`` and looks like a time shift), so the offset
+against the accelerometer there depends on ``cutoff_hz``; compare cut-offs before trusting it.
+The magnetometer has no such term.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import butter, csd, sosfiltfilt, welch
+
+__all__ = ["ClockOffset", "StreamLag", "fit_gyro_matrix", "gyro_offset", "stream_lag"]
+
+
+@dataclass
+class ClockOffset:
+    """Result of :func:`gyro_offset`.
+
+    ``offset_s`` s (gyroscope stamps late by this against the reference sensor);
+    ``uncertainty_s`` s, the standard error from ``segments_s`` (the estimate on each of
+    ``len(segments_s)`` equal time segments; NaN where a segment had too little excitation);
+    ``corr`` the correlation at the best shift (1 = the relation holds exactly);
+    ``corr_at_zero`` at no shift; ``used_fraction`` of the grid samples that entered;
+    ``at_bound`` True when the maximum sits at ±``max_lag_s`` (not a measurement).
+    """
+
+    offset_s: float
+    uncertainty_s: float
+    corr: float
+    corr_at_zero: float
+    segments_s: np.ndarray
+    used_fraction: float
+    at_bound: bool
+
+
+@dataclass
+class StreamLag:
+    """Result of :func:`stream_lag`: ``offset_s`` s (second stream late by this), ``corr``
+    at that lag, ``freq_hz`` band centres and ``gain`` |H| of the second stream over the
+    first there, ``phase_deg`` its phase (a pure delay d gives −360·f·d degrees)."""
+
+    offset_s: float
+    corr: float
+    freq_hz: np.ndarray
+    gain: np.ndarray
+    phase_deg: np.ndarray
+
+
+def _grid(t: np.ndarray, x: np.ndarray, tg: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(t) & np.all(np.isfinite(x), axis=1)
+    if ok.sum() < 2:
+        raise ValueError("fewer than 2 finite samples")
+    return np.column_stack([np.interp(tg, t[ok], x[ok, i]) for i in range(x.shape[1])])
+
+
+def _check(t, x, name: str) -> tuple[np.ndarray, np.ndarray]:
+    t = np.asarray(t, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    if t.ndim != 1 or x.shape != (len(t), 3):
+        raise ValueError(f"{name}: expected t (N,) and values (N, 3), got {t.shape} and "
+                         f"{x.shape}")
+    if len(t) < 10 or np.any(np.diff(t[np.isfinite(t)]) <= 0):
+        raise ValueError(f"{name}: need at least 10 samples with strictly increasing t (s)")
+    return t, x
+
+
+class _Relation:
+    """Reference direction ``u``, its turn rate ``v`` and the low-passed gyroscope on a uniform
+    grid, with the per-sample weights."""
+
+    def __init__(self, t_ref, ref, t_gyr, gyr, *, reference: str, rate_hz: float,
+                 cutoff_hz: float, acc_tol: float, max_lag_s: float):
+        t_ref, ref = _check(t_ref, ref, "reference")
+        t_gyr, gyr = _check(t_gyr, gyr, "gyroscope")
+        if reference not in ("acc", "mag"):
+            raise ValueError(f"reference must be 'acc' or 'mag', not {reference!r}")
+        if not 0 < cutoff_hz < rate_hz / 2:
+            raise ValueError(f"cutoff_hz must lie in (0, rate_hz/2), got {cutoff_hz}")
+        dt = 1.0 / rate_hz
+        lo = max(t_ref[0], t_gyr[0]) + max_lag_s
+        hi = min(t_ref[-1], t_gyr[-1]) - max_lag_s
+        if hi - lo < 20 * dt:
+            raise ValueError(f"the streams overlap by less than 2·max_lag_s + 20 samples "
+                             f"({hi - lo + 2 * max_lag_s:.3g} s)")
+        sos = butter(2, cutoff_hz, fs=rate_hz, output="sos")
+        self.t = np.arange(lo, hi, dt)
+        a = sosfiltfilt(sos, _grid(t_ref, ref, self.t), axis=0)
+        # The gyroscope on its own grid over its whole span: shifted copies stay inside it.
+        self.tg = np.arange(t_gyr[0], t_gyr[-1], dt)
+        self.g = sosfiltfilt(sos, _grid(t_gyr, gyr, self.tg), axis=0)
+        norm = np.linalg.norm(a, axis=1)
+        self.u = a / norm[:, None]
+        self.v = np.cross(np.gradient(self.u, dt, axis=0), self.u)
+        med = float(np.median(norm))
+        # Accelerometer: only where the specific force is close to gravity in size (little
+        # linear acceleration); magnetometer: drop strongly disturbed samples.
+        tol = acc_tol if reference == "acc" else 0.25 * med
+        self.w = (np.abs(norm - med) < tol).astype(np.float64)
+
+    def gyro_at(self, shift_s: float) -> np.ndarray:
+        return np.column_stack([np.interp(self.t - shift_s, self.tg, self.g[:, i])
+                                for i in range(3)])
+
+    def corr(self, shift_s: float, w: np.ndarray) -> float:
+        g = self.gyro_at(shift_s)
+        gp = g - np.sum(g * self.u, axis=1)[:, None] * self.u
+        den = np.sqrt(np.sum(w[:, None] * gp * gp) * np.sum(w[:, None] * self.v * self.v))
+        return float(np.sum(w[:, None] * gp * self.v) / den) if den > 0 else float("nan")
+
+    def search(self, w: np.ndarray, max_lag_s: float, step_s: float) -> tuple[float, float]:
+        """Shift ``s`` (gyro at ``t − s`` matches the reference at ``t``) maximising the
+        correlation: a coarse grid, a fine one around its best, a parabola through the fine
+        maximum and its neighbours."""
+        coarse = np.arange(-max_lag_s, max_lag_s + step_s / 2, step_s)
+        rc = np.array([self.corr(s, w) for s in coarse])
+        if not np.isfinite(rc).any():
+            return float("nan"), float("nan")
+        k = int(np.nanargmax(rc))
+        fine = coarse[k] + np.linspace(-step_s, step_s, 21)
+        rf = np.array([self.corr(s, w) for s in fine])
+        j = int(np.nanargmax(rf))
+        s = float(fine[j])
+        if 0 < j < len(fine) - 1:
+            y0, y1, y2 = rf[j - 1], rf[j], rf[j + 1]
+            d = y0 - 2 * y1 + y2
+            if d < 0:
+                s += 0.5 * (y0 - y2) / d * (fine[1] - fine[0])
+        return s, float(rf[j])
+
+
+def gyro_offset(t_ref, ref, t_gyr, gyr, *, reference: str = "acc", max_lag_s: float = 0.3,
+                cutoff_hz: float = 3.0, rate_hz: float = 100.0, acc_tol: float = 1.0,
+                segments: int = 4, span_s: tuple[float, float] | None = None) -> ClockOffset:
+    """Time offset of the gyroscope ``gyr`` (N, 3) rad/s at ``t_gyr`` (N,) s against a
+    direction sensor ``ref`` (M, 3) at ``t_ref`` (M,) s on the same time base: the
+    accelerometer (m/s², ``reference="acc"``) or the magnetometer (µT, ``"mag"``).
+
+    Both are put on a ``rate_hz`` grid and low-passed at ``cutoff_hz`` Hz (2nd-order
+    Butterworth, forwards and backwards); accelerometer samples whose low-passed norm differs
+    from the median norm by ``acc_tol`` m/s² or more are left out. The shift is searched in
+    ±``max_lag_s`` s. ``span_s`` (start, stop) s restricts the samples used (e.g. an IPIN
+    log's initial waving); ``segments`` equal parts of the span give the uncertainty.
+    ``offset_s > 0``: gyroscope stamps late (module docstring).
+    """
+    rel = _Relation(t_ref, ref, t_gyr, gyr, reference=reference, rate_hz=rate_hz,
+                    cutoff_hz=cutoff_hz, acc_tol=acc_tol, max_lag_s=max_lag_s)
+    w = rel.w.copy()
+    if span_s is not None:
+        w *= (rel.t >= span_s[0]) & (rel.t <= span_s[1])
+    if w.sum() < 20:
+        raise ValueError(f"fewer than 20 usable samples ({int(w.sum())}) in the span")
+    step = 0.5 / rate_hz
+    s, r = rel.search(w, max_lag_s, step)
+    inside = np.flatnonzero(w > 0)
+    edges = np.linspace(rel.t[inside[0]], rel.t[inside[-1]], segments + 1)
+    seg = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        ws = w * ((rel.t >= a) & (rel.t < b))
+        seg.append(-rel.search(ws, max_lag_s, step)[0] if ws.sum() >= 20 else np.nan)
+    seg_a = np.asarray(seg)
+    ok = np.isfinite(seg_a)
+    unc = (float(np.std(seg_a[ok], ddof=1) / np.sqrt(ok.sum())) if ok.sum() >= 2
+           else float("nan"))
+    return ClockOffset(offset_s=-s, uncertainty_s=unc, corr=r, corr_at_zero=rel.corr(0.0, w),
+                       segments_s=seg_a, used_fraction=float(w.mean()),
+                       at_bound=bool(abs(s) >= max_lag_s - step))
+
+
+def fit_gyro_matrix(t_ref, ref, t_gyr, gyr, *, offset_s: float = 0.0, reference: str = "mag",
+                    cutoff_hz: float = 3.0, rate_hz: float = 100.0, acc_tol: float = 1.0,
+                    span_s: tuple[float, float] | None = None) -> dict:
+    """Least-squares 3×3 matrix ``M`` with ``v ≈ (I − u uᵀ) M ω`` (the reference's turn rate
+    against the gyroscope's, shifted by ``offset_s``; arguments as :func:`gyro_offset`).
+    ``M = I`` for a gyroscope with no scale or axis error against the reference sensor.
+
+    Returns ``matrix`` (3, 3); ``scale`` (3,) the symmetric part's eigenvalues (ascending);
+    ``misalignment_deg`` the rotation angle of ``M``'s polar factor; ``corr_identity`` and
+    ``corr_fit`` the correlation of ``v`` with the prediction before and after the fit;
+    ``samples`` used.
+    """
+    rel = _Relation(t_ref, ref, t_gyr, gyr, reference=reference, rate_hz=rate_hz,
+                    cutoff_hz=cutoff_hz, acc_tol=abs(acc_tol), max_lag_s=abs(offset_s) + 0.01)
+    w = rel.w > 0
+    if span_s is not None:
+        w &= (rel.t >= span_s[0]) & (rel.t <= span_s[1])
+    if w.sum() < 20:
+        raise ValueError(f"fewer than 20 usable samples ({int(w.sum())}) in the span")
+    g = rel.gyro_at(-offset_s)[w]
+    u, v = rel.u[w], rel.v[w]
+    p = np.eye(3)[None] - u[:, :, None] * u[:, None, :]  # (n, 3, 3) projector ⊥ u
+    # v_i = Σ_jk P_ij M_jk ω_k: one design row per (sample, i), one column per (j, k).
+    design = (p[:, :, :, None] * g[:, None, None, :]).reshape(-1, 9)
+    m = np.linalg.lstsq(design, v.reshape(-1), rcond=None)[0].reshape(3, 3)
+    uu, _, vt = np.linalg.svd(m)
+    rot = uu @ vt
+    sym = rot.T @ m
+    ang = float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1.0, 1.0))))
+
+    def corr(mm: np.ndarray) -> float:
+        pred = np.einsum("nij,jk,nk->ni", p, mm, g)
+        return float(np.sum(pred * v) / np.sqrt(np.sum(pred * pred) * np.sum(v * v)))
+
+    return {"matrix": m, "scale": np.linalg.eigvalsh(0.5 * (sym + sym.T)),
+            "misalignment_deg": ang, "corr_identity": corr(np.eye(3)), "corr_fit": corr(m),
+            "samples": int(w.sum())}
+
+
+def stream_lag(t1, x1, t2, x2, *, rate_hz: float | None = None, max_lag_s: float = 0.3,
+               nperseg: int = 256) -> StreamLag:
+    """Lag of stream 2 (``x2`` (M, 3) at ``t2`` (M,) s) behind stream 1 (``x1`` (N, 3) at
+    ``t1``) measuring the same quantity (e.g. calibrated and uncalibrated gyroscope, rad/s):
+    the cross-correlation of their mean-removed components summed over the axes, peak refined
+    by a parabola, within ±``max_lag_s`` s; and Welch's transfer estimate ``H = S12 / S11``
+    (gain and phase by frequency) of stream 2 against stream 1. ``rate_hz`` (default: stream
+    1's median rate) is the common grid's rate."""
+    t1, x1 = _check(t1, x1, "stream 1")
+    t2, x2 = _check(t2, x2, "stream 2")
+    fs = float(1.0 / np.median(np.diff(t1))) if rate_hz is None else float(rate_hz)
+    lo, hi = max(t1[0], t2[0]), min(t1[-1], t2[-1])
+    t = np.arange(lo, hi, 1.0 / fs)
+    if len(t) < 4 * max(int(max_lag_s * fs), 8):
+        raise ValueError(f"the streams overlap by too little ({hi - lo:.3g} s)")
+    a = _grid(t1, x1, t)
+    b = _grid(t2, x2, t)
+    a -= a.mean(axis=0)
+    b -= b.mean(axis=0)
+    kmax = int(round(max_lag_s * fs))
+    n = len(t)
+    lags = np.arange(-kmax, kmax + 1)
+    # c[k] = Σ_n b[n + k]·a[n]: b late by d samples peaks at k = +d.
+    c = np.array([np.sum(b[max(k, 0):n + min(k, 0)] * a[max(-k, 0):n - max(k, 0)])
+                  for k in lags])
+    j = int(np.argmax(c))
+    d = float(lags[j])
+    if 0 < j < len(c) - 1:
+        y0, y1, y2 = c[j - 1], c[j], c[j + 1]
+        den = y0 - 2 * y1 + y2
+        if den < 0:
+            d += 0.5 * (y0 - y2) / den
+    k = int(lags[j])
+    sa, sb = a[max(-k, 0):n - max(k, 0)], b[max(k, 0):n + min(k, 0)]
+    r = float(np.sum(sa * sb) / np.sqrt(np.sum(sa * sa) * np.sum(sb * sb)))
+    seg = min(nperseg, n)
+    s11 = sum(welch(a[:, i], fs, nperseg=seg)[1] for i in range(3))
+    f, s12 = csd(a[:, 0], b[:, 0], fs, nperseg=seg)
+    s12 = s12 + sum(csd(a[:, i], b[:, i], fs, nperseg=seg)[1] for i in (1, 2))
+    h = s12 / np.where(s11 > 0, s11, np.nan)
+    return StreamLag(offset_s=d / fs, corr=r, freq_hz=f, gain=np.abs(h),
+                     phase_deg=np.degrees(np.angle(h)))

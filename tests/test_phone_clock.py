@@ -1,0 +1,106 @@
+"""strapdown.pdr.clock: time offsets between a gyroscope and a direction sensor, the 3×3 gyro
+matrix fit and the lag/gain between two rate streams, on simulated recordings with a known
+injected shift (the simulator's exact motion is the independent reference)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.signal import butter, sosfiltfilt
+from scipy.spatial.transform import Rotation
+
+from strapdown.pdr.clock import fit_gyro_matrix, gyro_offset, stream_lag
+from strapdown.simulate import Motion, simulate
+
+SHIFT_S = 0.040
+
+
+def _pair(motion: Motion, delay_s: float):
+    """The same motion sampled twice: once as is, once with the motion ``delay_s`` late (the
+    gyroscope of the second describes the motion at ``t − delay_s``)."""
+    late = Motion(motion.duration, lambda tt: motion.evaluate(tt - delay_s), motion.static,
+                  name="late")
+    return (simulate(motion, "ICM-20948", 100.0, seed=3),
+            simulate(late, "ICM-20948", 100.0, seed=3))
+
+
+@pytest.fixture(scope="module")
+def turning():
+    return _pair(Motion.rotation_sequence("sphere", n=12, move=1.0), SHIFT_S)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return _pair(Motion.report_walk(), SHIFT_S)
+
+
+def _clean_mag(rec, seed: int = 0) -> np.ndarray:
+    # Android's MAGN / TYPE_MAGNETIC_FIELD are hard/soft-iron calibrated: the true field + noise.
+    return rec.truth.extra["mag_true"] + np.random.default_rng(seed).normal(0, 0.3,
+                                                                            rec.mag.shape)
+
+
+def test_accelerometer_reference_recovers_shift_on_turning_phone(turning):
+    rec, late = turning
+    got = gyro_offset(rec.t, rec.acc, rec.t, late.gyr, reference="acc")
+    assert got.offset_s == pytest.approx(SHIFT_S, abs=0.004)
+    assert got.uncertainty_s < 0.004 and got.corr > 0.95 and not got.at_bound
+    assert got.corr > got.corr_at_zero
+    none = gyro_offset(rec.t, rec.acc, rec.t, rec.gyr, reference="acc")
+    assert abs(none.offset_s) < 0.004
+
+
+def test_magnetometer_reference_recovers_shift_on_walk(walk):
+    rec, late = walk
+    mag = _clean_mag(rec)
+    got = gyro_offset(rec.t, mag, rec.t, late.gyr, reference="mag")
+    assert got.offset_s == pytest.approx(SHIFT_S, abs=0.004)
+    assert np.all(np.abs(got.segments_s - SHIFT_S) < 0.012)
+    none = gyro_offset(rec.t, mag, rec.t, rec.gyr, reference="mag")
+    assert abs(none.offset_s) < 0.004
+    # A shifted copy of the gyroscope's own stamps is the same as a late gyroscope.
+    moved = gyro_offset(rec.t, mag, rec.t + SHIFT_S, rec.gyr, reference="mag")
+    assert moved.offset_s == pytest.approx(SHIFT_S, abs=0.004)
+
+
+def test_gyro_matrix_fit_recovers_scale_and_misalignment(turning):
+    rec, _ = turning
+    a = Rotation.from_rotvec(np.radians([1.5, -1.0, 0.5])).as_matrix() @ np.diag(
+        [1.03, 0.98, 1.0])
+    gyr = rec.truth.extra["gyr_true"] @ a.T  # the gyroscope reads A·ω
+    fit = fit_gyro_matrix(rec.t, _clean_mag(rec), rec.t, gyr, reference="mag")
+    assert np.allclose(fit["matrix"], np.linalg.inv(a), atol=0.01)
+    assert fit["corr_fit"] > fit["corr_identity"]
+    ident = fit_gyro_matrix(rec.t, _clean_mag(rec), rec.t, rec.truth.extra["gyr_true"],
+                            reference="mag")
+    assert np.allclose(ident["matrix"], np.eye(3), atol=0.01)
+    assert ident["misalignment_deg"] < 0.5
+
+
+def test_stream_lag_finds_delay_and_low_pass():
+    rng = np.random.default_rng(1)
+    fs = 50.0
+    t = np.arange(0, 60, 1 / fs)
+    x = sosfiltfilt(butter(2, 8.0, fs=fs, output="sos"), rng.normal(0, 1, (len(t), 3)), axis=0)
+    same = stream_lag(t, x, t, x)
+    assert same.offset_s == pytest.approx(0.0, abs=1e-9) and same.corr == pytest.approx(1.0)
+    assert np.allclose(same.gain[1:], 1.0)
+    # A zero-phase 3 Hz low-pass of x, stamped 30 ms late.
+    y = sosfiltfilt(butter(4, 3.0, fs=fs, output="sos"), x, axis=0)
+    got = stream_lag(t, x, t + 0.030, y)
+    assert got.offset_s == pytest.approx(0.030, abs=0.003)
+    low = (got.freq_hz > 0.3) & (got.freq_hz < 1.5)
+    high = (got.freq_hz > 5.0) & (got.freq_hz < 7.0)
+    assert np.all(np.abs(got.gain[low] - 1) < 0.1) and np.all(got.gain[high] < 0.3)
+    # The phase of a pure 30 ms delay: −360·f·0.03 degrees.
+    assert np.allclose(got.phase_deg[low], -360 * got.freq_hz[low] * 0.030, atol=3.0)
+
+
+def test_bad_input_is_refused_clearly():
+    t = np.arange(100) / 100.0
+    with pytest.raises(ValueError, match="reference"):
+        gyro_offset(t, np.ones((99, 3)), t, np.zeros((100, 3)))
+    with pytest.raises(ValueError, match="'acc' or 'mag'"):
+        gyro_offset(t, np.ones((100, 3)), t, np.zeros((100, 3)), reference="gps")
+    with pytest.raises(ValueError, match="increasing"):
+        stream_lag(t[::-1], np.ones((100, 3)), t, np.ones((100, 3)))
