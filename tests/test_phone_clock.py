@@ -29,6 +29,29 @@ def turning():
     return _pair(Motion.rotation_sequence("sphere", n=12, move=1.0), SHIFT_S)
 
 
+LEVER_M = np.array([-0.03, 0.12, 0.01])
+
+
+def _on_lever(motion: Motion, r: np.ndarray) -> Motion:
+    """``motion`` turned about a fixed pivot with the sensor at ``r`` (sensor frame, m) from
+    it: the specific force gains α × r + ω × (ω × r) (a phone waved about the wrist)."""
+    def evaluate(tt):
+        q, w, pos, acc = motion.evaluate(tt)
+        h = 1e-4
+        alpha = (motion.evaluate(tt + h)[1] - motion.evaluate(tt - h)[1]) / (2 * h)
+        rot = Rotation.from_quat(np.roll(q, -1, axis=1))
+        a_s = np.cross(alpha, r) + np.cross(w, np.cross(w, r))
+        return q, w, pos + rot.apply(r), acc + rot.apply(a_s)
+
+    return Motion(motion.duration, evaluate, motion.static, name="on a lever")
+
+
+@pytest.fixture(scope="module")
+def waving():
+    return _pair(_on_lever(Motion.rotation_sequence("sphere", n=16, move=0.8), LEVER_M),
+                 SHIFT_S)
+
+
 @pytest.fixture(scope="module")
 def walk():
     return _pair(Motion.report_walk(), SHIFT_S)
@@ -44,10 +67,30 @@ def test_accelerometer_reference_recovers_shift_on_turning_phone(turning):
     rec, late = turning
     got = gyro_offset(rec.t, rec.acc, rec.t, late.gyr, reference="acc")
     assert got.offset_s == pytest.approx(SHIFT_S, abs=0.004)
-    assert got.uncertainty_s < 0.004 and got.corr > 0.95 and not got.at_bound
-    assert got.corr > got.corr_at_zero
+    assert got.uncertainty_s < 0.004 and got.fit > 0.95 and not got.at_bound
+    assert got.fit > got.fit_at_zero
     none = gyro_offset(rec.t, rec.acc, rec.t, rec.gyr, reference="acc")
     assert abs(none.offset_s) < 0.004
+
+
+def test_pivot_model_recovers_shift_and_lever_arm_of_waved_phone(waving):
+    rec, late = waving
+    got = gyro_offset(rec.t, rec.acc, rec.t, late.gyr, reference="acc", model="pivot")
+    assert got.offset_s == pytest.approx(SHIFT_S, abs=0.004)
+    assert np.allclose(got.lever_arm_m, LEVER_M, atol=0.01)
+    assert got.fit > 0.9
+    none = gyro_offset(rec.t, rec.acc, rec.t, rec.gyr, reference="acc", model="pivot")
+    assert abs(none.offset_s) < 0.004
+    # The lever arm's acceleration biases the plain direction relation (why "pivot" exists).
+    plain = gyro_offset(rec.t, rec.acc, rec.t, late.gyr, reference="acc", model="direction")
+    assert abs(plain.offset_s - SHIFT_S) > abs(got.offset_s - SHIFT_S)
+    # The matrix is measured against the accelerometer's own axes: its bias and scale errors
+    # (2-3 % here) leak in, so the method is checked on the error-free specific force + noise.
+    acc = rec.truth.extra["acc_true"] + np.random.default_rng(2).normal(0, 0.02, rec.acc.shape)
+    fit = fit_gyro_matrix(rec.t, acc, rec.t, rec.truth.extra["gyr_true"] * 1.02,
+                          reference="acc")
+    assert np.allclose(fit["matrix"], np.eye(3) / 1.02, atol=0.01)
+    assert np.allclose(fit["lever_arm_m"], LEVER_M, atol=0.01)
 
 
 def test_magnetometer_reference_recovers_shift_on_walk(walk):
@@ -70,7 +113,7 @@ def test_gyro_matrix_fit_recovers_scale_and_misalignment(turning):
     gyr = rec.truth.extra["gyr_true"] @ a.T  # the gyroscope reads A·ω
     fit = fit_gyro_matrix(rec.t, _clean_mag(rec), rec.t, gyr, reference="mag")
     assert np.allclose(fit["matrix"], np.linalg.inv(a), atol=0.01)
-    assert fit["corr_fit"] > fit["corr_identity"]
+    assert fit["fit"] > fit["fit_identity"]
     ident = fit_gyro_matrix(rec.t, _clean_mag(rec), rec.t, rec.truth.extra["gyr_true"],
                             reference="mag")
     assert np.allclose(ident["matrix"], np.eye(3), atol=0.01)

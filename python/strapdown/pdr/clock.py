@@ -1,27 +1,28 @@
 """Do a phone's gyroscope and its other sensors share a clock? Time offsets measured from the
 signals themselves.
 
-A sensor that measures a vector fixed in the navigation frame (gravity for the accelerometer
-at quasi-static moments, the Earth's field for the magnetometer) sees its direction ``u`` in
-the sensor frame turn as ``du/dt = −ω × u``; so ``v = du/dt × u`` is the rotation rate about
-the axes perpendicular to ``u`` as that sensor saw it. :func:`gyro_offset` finds the shift of
-the gyroscope's time stamps that best correlates the gyroscope's rate (its component
-perpendicular to ``u``) with ``v``, both low-passed by the same zero-phase filter (so the
-filter adds no lag), with a sub-sample estimate and an uncertainty from separate segments.
-:func:`fit_gyro_matrix` fits the same relation with a 3×3 matrix on the gyroscope (scale and
-axis errors). :func:`stream_lag` measures the lag between two streams of the same quantity
-(e.g. Android's TYPE_GYROSCOPE against TYPE_GYROSCOPE_UNCALIBRATED) and their gain by
-frequency band (a low-passed copy loses gain at high frequency).
+A sensor that measures a vector fixed in the navigation frame sees it turn in the sensor
+frame as ``df/dt = −ω × f``. For the magnetometer (the Earth's field) that holds as it is
+(``model="direction"``: the correlation of the gyroscope's rate perpendicular to ``u = f/|f|``
+with the reference's turn rate ``du/dt × u``). The accelerometer's specific force adds the
+hand's linear acceleration; for a phone waved about a pivot (wrist, elbow) at a lever arm
+``r`` (sensor frame, m) that is ``α × r + ω × (ω × r)``, so ``f − L(ω, α) r`` is gravity and
+``df/dt + ω × f = (dL/dt + ω × L) r`` with ``r`` fitted by least squares (``model="pivot"``;
+measured on the IPIN logs' initial waving, it explains 62–83 % of ``df/dt + ω × f`` and finds
+``r`` ≈ 0.1 m along the phone's y axis in every log; the direction model there is biased by
+that term, which is in quadrature with ``ω`` and looks like a time shift).
+
+:func:`gyro_offset` finds the shift of the gyroscope's time stamps that fits the relation best,
+both signals low-passed by the same zero-phase filter (so the filter adds no lag), with a
+sub-sample estimate and an uncertainty from separate segments. :func:`fit_gyro_matrix` fits
+the relation with a 3×3 matrix on the gyroscope (scale and axis errors). :func:`stream_lag`
+measures the lag between two streams of the same quantity (e.g. Android's TYPE_GYROSCOPE
+against TYPE_GYROSCOPE_UNCALIBRATED) and their gain by frequency band (a low-passed copy loses
+gain at high frequency).
 
 Sign convention everywhere: ``offset_s > 0`` means the gyroscope's (or the second stream's)
 stamps are late: its reading stamped ``t`` describes the motion at ``t − offset_s``;
 correct it with ``t_gyr − offset_s``.
-
-Caveat measured on the shared phone logs (docs/handheld.md, round 16): the accelerometer's
-direction is also turned by the hand's linear acceleration (for a phone waved about the
-wrist, ``α × r`` is in quadrature with ``ω`` and looks like a time shift), so the offset
-against the accelerometer there depends on ``cutoff_hz``; compare cut-offs before trusting it.
-The magnetometer has no such term.
 """
 
 from __future__ import annotations
@@ -40,19 +41,22 @@ class ClockOffset:
 
     ``offset_s`` s (gyroscope stamps late by this against the reference sensor);
     ``uncertainty_s`` s, the standard error from ``segments_s`` (the estimate on each of
-    ``len(segments_s)`` equal time segments; NaN where a segment had too little excitation);
-    ``corr`` the correlation at the best shift (1 = the relation holds exactly);
-    ``corr_at_zero`` at no shift; ``used_fraction`` of the grid samples that entered;
-    ``at_bound`` True when the maximum sits at ±``max_lag_s`` (not a measurement).
+    ``len(segments_s)`` equal time segments; NaN where a segment had too few samples);
+    ``fit`` how well the relation holds at the best shift (``"direction"``: the correlation;
+    ``"pivot"``: the fraction of ``df/dt + ω × f``'s energy explained; 1 = exactly) and
+    ``fit_at_zero`` at no shift; ``lever_arm_m`` (3,) the pivot model's ``r`` (sensor frame,
+    m; None for the direction model); ``used_fraction`` of the grid samples that entered;
+    ``at_bound`` True when the optimum sits at ±``max_lag_s`` (not a measurement).
     """
 
     offset_s: float
     uncertainty_s: float
-    corr: float
-    corr_at_zero: float
+    fit: float
+    fit_at_zero: float
     segments_s: np.ndarray
     used_fraction: float
     at_bound: bool
+    lever_arm_m: np.ndarray | None = None
 
 
 @dataclass
@@ -86,93 +90,128 @@ def _check(t, x, name: str) -> tuple[np.ndarray, np.ndarray]:
     return t, x
 
 
-class _Relation:
-    """Reference direction ``u``, its turn rate ``v`` and the low-passed gyroscope on a uniform
-    grid, with the per-sample weights."""
+def _lever_design(w: np.ndarray, dt: float) -> np.ndarray:
+    """(n, 3, 3) ``K`` with ``K r = d/dt(L r) + ω × (L r)``, ``L r = α × r + ω × (ω × r)``."""
+    alpha = np.gradient(w, dt, axis=0)
+    cols = []
+    for e in np.eye(3):
+        lr = np.cross(alpha, e) + np.cross(w, np.cross(w, e))
+        cols.append(np.gradient(lr, dt, axis=0) + np.cross(w, lr))
+    return np.stack(cols, axis=2)
 
-    def __init__(self, t_ref, ref, t_gyr, gyr, *, reference: str, rate_hz: float,
+
+class _Relation:
+    """The reference and the low-passed gyroscope on a uniform grid, with per-sample weights;
+    ``cost(shift, w)`` is how badly the relation holds with the gyroscope read at
+    ``t − shift`` (lower is better)."""
+
+    def __init__(self, t_ref, ref, t_gyr, gyr, *, reference: str, model: str, rate_hz: float,
                  cutoff_hz: float, acc_tol: float, max_lag_s: float):
         t_ref, ref = _check(t_ref, ref, "reference")
         t_gyr, gyr = _check(t_gyr, gyr, "gyroscope")
         if reference not in ("acc", "mag"):
             raise ValueError(f"reference must be 'acc' or 'mag', not {reference!r}")
+        if model not in ("direction", "pivot"):
+            raise ValueError(f"model must be 'direction' or 'pivot', not {model!r}")
         if not 0 < cutoff_hz < rate_hz / 2:
             raise ValueError(f"cutoff_hz must lie in (0, rate_hz/2), got {cutoff_hz}")
-        dt = 1.0 / rate_hz
+        self.model, self.dt = model, 1.0 / rate_hz
         lo = max(t_ref[0], t_gyr[0]) + max_lag_s
         hi = min(t_ref[-1], t_gyr[-1]) - max_lag_s
-        if hi - lo < 20 * dt:
+        if hi - lo < 20 * self.dt:
             raise ValueError(f"the streams overlap by less than 2·max_lag_s + 20 samples "
                              f"({hi - lo + 2 * max_lag_s:.3g} s)")
         sos = butter(2, cutoff_hz, fs=rate_hz, output="sos")
-        self.t = np.arange(lo, hi, dt)
-        a = sosfiltfilt(sos, _grid(t_ref, ref, self.t), axis=0)
+        self.t = np.arange(lo, hi, self.dt)
+        self.f = sosfiltfilt(sos, _grid(t_ref, ref, self.t), axis=0)
         # The gyroscope on its own grid over its whole span: shifted copies stay inside it.
-        self.tg = np.arange(t_gyr[0], t_gyr[-1], dt)
+        self.tg = np.arange(t_gyr[0], t_gyr[-1], self.dt)
         self.g = sosfiltfilt(sos, _grid(t_gyr, gyr, self.tg), axis=0)
-        norm = np.linalg.norm(a, axis=1)
-        self.u = a / norm[:, None]
-        self.v = np.cross(np.gradient(self.u, dt, axis=0), self.u)
+        norm = np.linalg.norm(self.f, axis=1)
+        self.u = self.f / norm[:, None]
+        self.v = np.cross(np.gradient(self.u, self.dt, axis=0), self.u)
+        self.fd = np.gradient(self.f, self.dt, axis=0)
         med = float(np.median(norm))
-        # Accelerometer: only where the specific force is close to gravity in size (little
-        # linear acceleration); magnetometer: drop strongly disturbed samples.
-        tol = acc_tol if reference == "acc" else 0.25 * med
+        # Direction model: the accelerometer only where the specific force is close to
+        # gravity in size (little linear acceleration), the magnetometer without strongly
+        # disturbed samples. The pivot model models the linear acceleration: all samples.
+        tol = (0.25 * med if reference == "mag" else
+               acc_tol if model == "direction" else np.inf)
         self.w = (np.abs(norm - med) < tol).astype(np.float64)
+        self.lever = None
 
     def gyro_at(self, shift_s: float) -> np.ndarray:
         return np.column_stack([np.interp(self.t - shift_s, self.tg, self.g[:, i])
                                 for i in range(3)])
 
-    def corr(self, shift_s: float, w: np.ndarray) -> float:
+    def cost(self, shift_s: float, w: np.ndarray) -> float:
         g = self.gyro_at(shift_s)
-        gp = g - np.sum(g * self.u, axis=1)[:, None] * self.u
-        den = np.sqrt(np.sum(w[:, None] * gp * gp) * np.sum(w[:, None] * self.v * self.v))
-        return float(np.sum(w[:, None] * gp * self.v) / den) if den > 0 else float("nan")
+        if self.model == "direction":
+            gp = g - np.sum(g * self.u, axis=1)[:, None] * self.u
+            den = np.sqrt(np.sum(w[:, None] * gp * gp) * np.sum(w[:, None] * self.v ** 2))
+            return -float(np.sum(w[:, None] * gp * self.v) / den) if den > 0 else np.nan
+        k = w > 0
+        y = (self.fd + np.cross(g, self.f))[k]
+        kd = _lever_design(g, self.dt)[k]
+        r = np.linalg.lstsq(kd.reshape(-1, 3), y.reshape(-1), rcond=None)[0]
+        self.lever = r
+        return float(np.sum((y - kd @ r) ** 2) / np.sum(self.fd[k] ** 2))
+
+    def fit(self, cost: float) -> float:
+        return -cost if self.model == "direction" else 1.0 - cost
 
     def search(self, w: np.ndarray, max_lag_s: float, step_s: float) -> tuple[float, float]:
-        """Shift ``s`` (gyro at ``t − s`` matches the reference at ``t``) maximising the
-        correlation: a coarse grid, a fine one around its best, a parabola through the fine
-        maximum and its neighbours."""
+        """Shift ``s`` (gyro at ``t − s`` matches the reference at ``t``) of least cost: a
+        coarse grid, a fine one around its best, a parabola through the fine optimum and
+        its neighbours. Returns ``(s, cost)``."""
         coarse = np.arange(-max_lag_s, max_lag_s + step_s / 2, step_s)
-        rc = np.array([self.corr(s, w) for s in coarse])
-        if not np.isfinite(rc).any():
+        cc = np.array([self.cost(s, w) for s in coarse])
+        if not np.isfinite(cc).any():
             return float("nan"), float("nan")
-        k = int(np.nanargmax(rc))
+        k = int(np.nanargmin(cc))
         fine = coarse[k] + np.linspace(-step_s, step_s, 21)
-        rf = np.array([self.corr(s, w) for s in fine])
-        j = int(np.nanargmax(rf))
+        cf = np.array([self.cost(s, w) for s in fine])
+        j = int(np.nanargmin(cf))
         s = float(fine[j])
         if 0 < j < len(fine) - 1:
-            y0, y1, y2 = rf[j - 1], rf[j], rf[j + 1]
+            y0, y1, y2 = cf[j - 1], cf[j], cf[j + 1]
             d = y0 - 2 * y1 + y2
-            if d < 0:
-                s += 0.5 * (y0 - y2) / d * (fine[1] - fine[0])
-        return s, float(rf[j])
+            if d > 0:
+                s -= 0.5 * (y2 - y0) / d * (fine[1] - fine[0])
+        return s, float(cf[j])
 
 
-def gyro_offset(t_ref, ref, t_gyr, gyr, *, reference: str = "acc", max_lag_s: float = 0.3,
-                cutoff_hz: float = 3.0, rate_hz: float = 100.0, acc_tol: float = 1.0,
-                segments: int = 4, span_s: tuple[float, float] | None = None) -> ClockOffset:
-    """Time offset of the gyroscope ``gyr`` (N, 3) rad/s at ``t_gyr`` (N,) s against a
-    direction sensor ``ref`` (M, 3) at ``t_ref`` (M,) s on the same time base: the
-    accelerometer (m/s², ``reference="acc"``) or the magnetometer (µT, ``"mag"``).
+def gyro_offset(t_ref, ref, t_gyr, gyr, *, reference: str = "acc", model: str | None = None,
+                max_lag_s: float = 0.3, cutoff_hz: float = 3.0, rate_hz: float = 100.0,
+                acc_tol: float = 1.0, segments: int = 4,
+                span_s: tuple[float, float] | None = None) -> ClockOffset:
+    """Time offset of the gyroscope ``gyr`` (N, 3) rad/s at ``t_gyr`` (N,) s against a sensor
+    ``ref`` (M, 3) at ``t_ref`` (M,) s on the same time base: the accelerometer (m/s²,
+    ``reference="acc"``, default ``model="pivot"``) or a calibrated magnetometer (µT,
+    ``"mag"``, ``model="direction"``); module docstring for the models.
 
     Both are put on a ``rate_hz`` grid and low-passed at ``cutoff_hz`` Hz (2nd-order
-    Butterworth, forwards and backwards); accelerometer samples whose low-passed norm differs
-    from the median norm by ``acc_tol`` m/s² or more are left out. The shift is searched in
-    ±``max_lag_s`` s. ``span_s`` (start, stop) s restricts the samples used (e.g. an IPIN
-    log's initial waving); ``segments`` equal parts of the span give the uncertainty.
+    Butterworth, forwards and backwards). The direction model leaves out accelerometer samples
+    whose low-passed norm differs from the median norm by ``acc_tol`` m/s² or more. The shift
+    is searched in ±``max_lag_s`` s. ``span_s`` (start, stop) s restricts the samples used
+    (e.g. an IPIN log's initial waving: the pivot model assumes a phone turned about a fixed
+    point, not a walk); ``segments`` equal parts of the span give the uncertainty.
     ``offset_s > 0``: gyroscope stamps late (module docstring).
     """
-    rel = _Relation(t_ref, ref, t_gyr, gyr, reference=reference, rate_hz=rate_hz,
-                    cutoff_hz=cutoff_hz, acc_tol=acc_tol, max_lag_s=max_lag_s)
+    if model is None:
+        model = "pivot" if reference == "acc" else "direction"
+    rel = _Relation(t_ref, ref, t_gyr, gyr, reference=reference, model=model,
+                    rate_hz=rate_hz, cutoff_hz=cutoff_hz, acc_tol=acc_tol,
+                    max_lag_s=max_lag_s)
     w = rel.w.copy()
     if span_s is not None:
         w *= (rel.t >= span_s[0]) & (rel.t <= span_s[1])
     if w.sum() < 20:
         raise ValueError(f"fewer than 20 usable samples ({int(w.sum())}) in the span")
     step = 0.5 / rate_hz
-    s, r = rel.search(w, max_lag_s, step)
+    s, c = rel.search(w, max_lag_s, step)
+    c = rel.cost(s, w)  # also leaves the lever arm of the best shift in rel.lever
+    lever = None if rel.lever is None else rel.lever.copy()
     inside = np.flatnonzero(w > 0)
     edges = np.linspace(rel.t[inside[0]], rel.t[inside[-1]], segments + 1)
     seg = []
@@ -183,48 +222,76 @@ def gyro_offset(t_ref, ref, t_gyr, gyr, *, reference: str = "acc", max_lag_s: fl
     ok = np.isfinite(seg_a)
     unc = (float(np.std(seg_a[ok], ddof=1) / np.sqrt(ok.sum())) if ok.sum() >= 2
            else float("nan"))
-    return ClockOffset(offset_s=-s, uncertainty_s=unc, corr=r, corr_at_zero=rel.corr(0.0, w),
-                       segments_s=seg_a, used_fraction=float(w.mean()),
-                       at_bound=bool(abs(s) >= max_lag_s - step))
+    return ClockOffset(offset_s=-s, uncertainty_s=unc, fit=rel.fit(c),
+                       fit_at_zero=rel.fit(rel.cost(0.0, w)), segments_s=seg_a,
+                       used_fraction=float(w.mean()),
+                       at_bound=bool(abs(s) >= max_lag_s - step), lever_arm_m=lever)
 
 
 def fit_gyro_matrix(t_ref, ref, t_gyr, gyr, *, offset_s: float = 0.0, reference: str = "mag",
-                    cutoff_hz: float = 3.0, rate_hz: float = 100.0, acc_tol: float = 1.0,
+                    cutoff_hz: float = 3.0, rate_hz: float = 100.0,
                     span_s: tuple[float, float] | None = None) -> dict:
-    """Least-squares 3×3 matrix ``M`` with ``v ≈ (I − u uᵀ) M ω`` (the reference's turn rate
-    against the gyroscope's, shifted by ``offset_s``; arguments as :func:`gyro_offset`).
-    ``M = I`` for a gyroscope with no scale or axis error against the reference sensor.
+    """Least-squares 3×3 matrix ``M`` on the gyroscope (shifted by ``offset_s``; arguments as
+    :func:`gyro_offset`), ``M = I`` for a gyroscope with no scale or axis error against the
+    reference sensor. Magnetometer: ``v ≈ (I − u uᵀ) M ω``. Accelerometer (pivot model):
+    ``df/dt − K(Mω) r ≈ f × (M ω)``, the lever arm ``r`` and ``M`` refitted in turn.
 
-    Returns ``matrix`` (3, 3); ``scale`` (3,) the symmetric part's eigenvalues (ascending);
-    ``misalignment_deg`` the rotation angle of ``M``'s polar factor; ``corr_identity`` and
-    ``corr_fit`` the correlation of ``v`` with the prediction before and after the fit;
-    ``samples`` used.
+    Returns ``matrix`` (3, 3); ``scale`` (3,) the eigenvalues (ascending) of ``M``'s symmetric
+    factor; ``misalignment_deg`` the rotation angle of its orthogonal (polar) factor;
+    ``fit_identity`` and ``fit`` the correlation of the measured with the predicted rate
+    before and after; ``lever_arm_m`` (accelerometer) or None; ``samples`` used.
     """
-    rel = _Relation(t_ref, ref, t_gyr, gyr, reference=reference, rate_hz=rate_hz,
-                    cutoff_hz=cutoff_hz, acc_tol=abs(acc_tol), max_lag_s=abs(offset_s) + 0.01)
+    model = "pivot" if reference == "acc" else "direction"
+    rel = _Relation(t_ref, ref, t_gyr, gyr, reference=reference, model=model,
+                    rate_hz=rate_hz, cutoff_hz=cutoff_hz, acc_tol=np.inf,
+                    max_lag_s=abs(offset_s) + 0.01)
     w = rel.w > 0
     if span_s is not None:
         w &= (rel.t >= span_s[0]) & (rel.t <= span_s[1])
     if w.sum() < 20:
         raise ValueError(f"fewer than 20 usable samples ({int(w.sum())}) in the span")
-    g = rel.gyro_at(-offset_s)[w]
-    u, v = rel.u[w], rel.v[w]
-    p = np.eye(3)[None] - u[:, :, None] * u[:, None, :]  # (n, 3, 3) projector ⊥ u
-    # v_i = Σ_jk P_ij M_jk ω_k: one design row per (sample, i), one column per (j, k).
-    design = (p[:, :, :, None] * g[:, None, None, :]).reshape(-1, 9)
-    m = np.linalg.lstsq(design, v.reshape(-1), rcond=None)[0].reshape(3, 3)
+    g_all = rel.gyro_at(-offset_s)
+    g = g_all[w]
+    lever = None
+    if model == "direction":
+        u, y = rel.u[w], rel.v[w]
+        # v = P_u M ω: v_i = Σ_jk P_ij M_jk ω_k, one design row per (sample, i).
+        a = np.eye(3)[None] - u[:, :, None] * u[:, None, :]
+    else:
+        f = rel.f[w]
+        a = np.zeros((len(f), 3, 3))  # [f]×: f × x = a @ x
+        a[:, 0, 1], a[:, 0, 2], a[:, 1, 2] = -f[:, 2], f[:, 1], -f[:, 0]
+        a[:, 1, 0], a[:, 2, 0], a[:, 2, 1] = f[:, 2], -f[:, 1], f[:, 0]
+
+    def solve_m(y: np.ndarray) -> np.ndarray:
+        design = (a[:, :, :, None] * g[:, None, None, :]).reshape(-1, 9)
+        return np.linalg.lstsq(design, y.reshape(-1), rcond=None)[0].reshape(3, 3)
+
+    def corr(mm: np.ndarray, y: np.ndarray) -> float:
+        pred = np.einsum("nij,jk,nk->ni", a, mm, g)
+        return float(np.sum(pred * y) / np.sqrt(np.sum(pred * pred) * np.sum(y * y)))
+
+    if model == "direction":
+        m = solve_m(y)
+        fit0, fit1 = corr(np.eye(3), y), corr(m, y)
+    else:
+        fd = rel.fd[w]
+        m = np.eye(3)
+        for _ in range(4):
+            # With M fixed the lever arm is linear: fd = f × (Mω) + K(Mω) r; then M with r.
+            kd = _lever_design(g_all @ m.T, rel.dt)[w]
+            rhs = fd - np.einsum("nij,jk,nk->ni", a, m, g)
+            lever = np.linalg.lstsq(kd.reshape(-1, 3), rhs.reshape(-1), rcond=None)[0]
+            y = fd - kd @ lever
+            m = solve_m(y)
+        fit0, fit1 = corr(np.eye(3), y), corr(m, y)
     uu, _, vt = np.linalg.svd(m)
     rot = uu @ vt
     sym = rot.T @ m
     ang = float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1.0, 1.0))))
-
-    def corr(mm: np.ndarray) -> float:
-        pred = np.einsum("nij,jk,nk->ni", p, mm, g)
-        return float(np.sum(pred * v) / np.sqrt(np.sum(pred * pred) * np.sum(v * v)))
-
     return {"matrix": m, "scale": np.linalg.eigvalsh(0.5 * (sym + sym.T)),
-            "misalignment_deg": ang, "corr_identity": corr(np.eye(3)), "corr_fit": corr(m),
-            "samples": int(w.sum())}
+            "misalignment_deg": ang, "fit_identity": fit0, "fit": fit1,
+            "lever_arm_m": lever, "samples": int(w.sum())}
 
 
 def stream_lag(t1, x1, t2, x2, *, rate_hz: float | None = None, max_lag_s: float = 0.3,
