@@ -15,13 +15,12 @@ from strapdown.simulate import Motion, simulate
 SHIFT_S = 0.040
 
 
-def _pair(motion: Motion, delay_s: float):
+def _pair(motion: Motion, delay_s: float, model: str = "ICM-20948"):
     """The same motion sampled twice: once as is, once with the motion ``delay_s`` late (the
     gyroscope of the second describes the motion at ``t − delay_s``)."""
     late = Motion(motion.duration, lambda tt: motion.evaluate(tt - delay_s), motion.static,
                   name="late")
-    return (simulate(motion, "ICM-20948", 100.0, seed=3),
-            simulate(late, "ICM-20948", 100.0, seed=3))
+    return (simulate(motion, model, 100.0, seed=3), simulate(late, model, 100.0, seed=3))
 
 
 @pytest.fixture(scope="module")
@@ -147,3 +146,68 @@ def test_bad_input_is_refused_clearly():
         gyro_offset(t, np.ones((100, 3)), t, np.zeros((100, 3)), reference="gps")
     with pytest.raises(ValueError, match="increasing"):
         stream_lag(t[::-1], np.ones((100, 3)), t, np.ones((100, 3)))
+
+
+# --------------------------------------------------------------------- the IPIN reader option
+
+@pytest.fixture(scope="module")
+def vigorous():
+    """Waved like the IPIN logs' start (1 s RMS rate above 2 rad/s): a ±2000 dps gyroscope."""
+    return _pair(_on_lever(Motion.rotation_sequence("sphere", n=24, move=0.5), LEVER_M),
+                 SHIFT_S, model="BNO055")
+
+
+def _ipin_log(path, rec, late, *, app_offset_s: float = 0.05) -> None:
+    """A GetSensorData logfile: ACCE from ``rec``, GYRO from ``late`` (same stamps), the
+    SensorTimestamp clock 1000 s ahead of the app clock."""
+    lines = ["% GetSensorData synthetic log (strapdown tests)", "% Model: test"]
+    for i, t in enumerate(rec.t):
+        app = t + app_offset_s
+        a, g = rec.acc[i], late.gyr[i]
+        lines.append(f"ACCE;{app:.4f};{t + 1000:.4f};{a[0]:.5f};{a[1]:.5f};{a[2]:.5f};3")
+        lines.append(f"GYRO;{app:.4f};{t + 1000:.4f};{g[0]:.5f};{g[1]:.5f};{g[2]:.5f};3")
+    path.write_text("\n".join(lines) + "\n", encoding="latin-1")
+
+
+def test_ipin_reader_gyro_time_offset_option(tmp_path, vigorous):
+    from strapdown.io import ipin
+
+    rec, late = vigorous
+    path = tmp_path / "waving.txt"
+    _ipin_log(path, rec, late)
+    plain = ipin.read(path)
+    assert plain.meta["gyr_time_offset_s"] == 0.0
+    auto = ipin.read(path, gyro_time_offset_s="auto")
+    info = auto.meta["gyr_time_offset"]
+    assert info["used"] and info["requested"] == "auto"
+    assert auto.meta["gyr_time_offset_s"] == pytest.approx(SHIFT_S, abs=0.004)
+    # The moved gyroscope is the true rate at the recording's samples; unmoved it is not.
+    true = np.column_stack([np.interp(auto.t - 0.05, rec.t, rec.truth.extra["gyr_true"][:, i])
+                            for i in range(3)])
+    inner = slice(10, -10)
+    err_auto = np.sqrt(np.mean((auto.gyr[inner] - true[inner]) ** 2))
+    true_p = np.column_stack([np.interp(plain.t - 0.05, rec.t,
+                                        rec.truth.extra["gyr_true"][:, i]) for i in range(3)])
+    err_plain = np.sqrt(np.mean((plain.gyr[inner] - true_p[inner]) ** 2))
+    assert err_auto < 0.25 * err_plain
+    fixed = ipin.read(path, gyro_time_offset_s=SHIFT_S)
+    assert fixed.meta["gyr_time_offset_s"] == SHIFT_S
+    # Shifting the gyro stamps back by 40 ms means reading the file's gyro 40 ms later.
+    k = (fixed.t > fixed.t[0] + 0.1) & (fixed.t < fixed.t[-1] - 0.1)
+    want = np.interp(fixed.t[k] + SHIFT_S, plain.t, plain.gyr[:, 0])
+    assert np.allclose(fixed.gyr[k, 0], want, atol=2e-3)
+    for bad in ("late", float("nan"), 5.0):
+        with pytest.raises(ValueError, match="gyro_time_offset_s"):
+            ipin.read(path, gyro_time_offset_s=bad)
+
+
+def test_ipin_reader_auto_offset_without_waving_is_zero(tmp_path, walk):
+    from strapdown.io import ipin
+
+    rec, late = walk
+    path = tmp_path / "walk.txt"
+    _ipin_log(path, rec, late)
+    got = ipin.read(path, gyro_time_offset_s="auto")
+    assert got.meta["gyr_time_offset_s"] == 0.0
+    assert not got.meta["gyr_time_offset"]["used"]
+    assert "waving" in got.meta["gyr_time_offset"]["reason"]

@@ -139,7 +139,8 @@ def _step_jitter(t: np.ndarray) -> float:
     return float(1.4826 * np.median(np.abs(d - np.median(d)))) if len(d) else float("nan")
 
 
-def read(path: Path, *, clock: str = "auto", base: str = "ACCE") -> Recording:
+def read(path: Path, *, clock: str = "auto", base: str = "ACCE",
+         gyro_time_offset_s: float | str = 0.0) -> Recording:
     """Read an IPIN logfile into a :class:`Recording` on the app clock (s).
 
     ``clock``: ``"sensor"`` maps each sensor's SensorTimestamp onto the app clock by a robust
@@ -147,6 +148,14 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE") -> Recording:
     (default) uses the sensor clock when its steps are smoother than the app clock's for the
     base sensor (true for the shared files). ``base``: the sensor whose samples become the
     recording's (``"ACCE"`` default, or ``"GYRO"`` to keep a faster gyroscope's rate).
+    ``gyro_time_offset_s``: s by which the gyroscope's stamps are late against the
+    accelerometer's; they are moved back by it before the interpolation (with ``base="GYRO"``
+    the recording's samples are the moved stamps). ``"auto"`` measures it on the log's initial
+    waving (:func:`strapdown.pdr.clock.phone_gyro_offset`; 0 when there is none or the
+    estimate is not trusted); the shared logs measure −7…−8 ms (SM-A520F) and −34…−35 ms
+    (SM-G930F, the accelerometer late), which did not improve the hand-held bench, hence
+    0 (default). ``meta["gyr_time_offset_s"]`` is the shift applied,
+    ``meta["gyr_time_offset"]`` how it was found.
 
     Units as in the file: acc m/s², gyr rad/s, mag µT, pressure mbar = hPa. Ground truth:
     ``truth.checkpoints`` from the POSI lines (on the app clock; ``pos`` east/north m of the
@@ -253,6 +262,8 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE") -> Recording:
                 raise _with_hint(e, "or read with clock='sensor'") from e
             notes.extend(n)
             streams[tag] = {"t": t, "v": ch[tag], "ok": ok}
+    gyr_shift, gyr_shift_info = _gyro_shift(streams, gyro_time_offset_s, name)
+    streams["GYRO"]["t"] = streams["GYRO"]["t"] - gyr_shift
     for s in streams.values():
         s["period"] = float(np.median(np.diff(s["t"]))) if len(s["t"]) > 1 else float("nan")
     clock_meta: dict = {"used": "sensor clock mapped to app clock" if use_sensor else
@@ -341,11 +352,32 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE") -> Recording:
         "file_units": {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT", "pressure": "mbar"},
         # Android's calibrated gyroscope stream: the OS removes the offset.
         "gyr_calibrated": True,
+        "gyr_time_offset_s": gyr_shift, "gyr_time_offset": gyr_shift_info,
     }
     sensor = " ".join(v for v in (info.get("Manufacturer", ""), info.get("Model", "")) if v)
     return Recording(t=t, gyr=np.ascontiguousarray(gyr), acc=np.ascontiguousarray(acc),
                      mag=mag, pressure=pressure, sensor=sensor, source=name, truth=truth,
                      valid=valid, meta=meta)
+
+
+def _gyro_shift(streams: dict, option: float | str, name: str) -> tuple[float, dict]:
+    """The gyroscope stamp shift (s) that ``read``'s ``gyro_time_offset_s`` asks for."""
+    if isinstance(option, str):
+        if option != "auto":
+            raise ValueError(f"ipin.read: gyro_time_offset_s must be a number of seconds or "
+                             f"'auto', not {option!r}")
+        from ..pdr.clock import phone_gyro_offset  # only here: io need not load pdr
+
+        a, g = streams["ACCE"], streams["GYRO"]
+        ok_a, ok_g = a["ok"], g["ok"]
+        shift, info = phone_gyro_offset(a["t"][ok_a], a["v"][ok_a], g["t"][ok_g],
+                                        g["v"][ok_g])
+        return float(shift), {"requested": "auto", **info}
+    shift = float(option)
+    if not math.isfinite(shift) or abs(shift) > 1.0:
+        raise ValueError(f"ipin.read: gyro_time_offset_s must be a finite number of seconds "
+                         f"within ±1 s, got {option!r} ({name})")
+    return shift, {"requested": shift, "used": shift != 0.0}
 
 
 def _with_hint(e: ReadError, hint: str) -> ReadError:

@@ -32,7 +32,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import butter, csd, sosfiltfilt, welch
 
-__all__ = ["ClockOffset", "StreamLag", "fit_gyro_matrix", "gyro_offset", "stream_lag"]
+__all__ = ["ClockOffset", "StreamLag", "fit_gyro_matrix", "gyro_offset", "phone_gyro_offset",
+           "stream_lag", "waving_span"]
+
+#: :func:`phone_gyro_offset` trusts an estimate only when the pivot model explains at least
+#: this fraction of the waving's ``df/dt + ω × f`` (IPIN logs: 0.69–0.81) and its segments'
+#: standard error is below ``AUTO_MAX_UNCERTAINTY_S``.
+AUTO_MIN_FIT = 0.5
+AUTO_MAX_UNCERTAINTY_S = 0.01
 
 
 @dataclass
@@ -222,10 +229,59 @@ def gyro_offset(t_ref, ref, t_gyr, gyr, *, reference: str = "acc", model: str | 
     ok = np.isfinite(seg_a)
     unc = (float(np.std(seg_a[ok], ddof=1) / np.sqrt(ok.sum())) if ok.sum() >= 2
            else float("nan"))
-    return ClockOffset(offset_s=-s, uncertainty_s=unc, fit=rel.fit(c),
+    return ClockOffset(offset_s=float(-s), uncertainty_s=unc, fit=rel.fit(c),
                        fit_at_zero=rel.fit(rel.cost(0.0, w)), segments_s=seg_a,
                        used_fraction=float(w.mean()),
                        at_bound=bool(abs(s) >= max_lag_s - step), lever_arm_m=lever)
+
+
+def waving_span(t, gyr, *, rate_min: float = 2.0, within_s: float = 60.0,
+                min_s: float = 5.0) -> tuple[float, float] | None:
+    """(start, stop) s of a phone's initial waving (as the IPIN logs begin: ~30 s of turning
+    it about every axis): where the 1 s RMS of the rotation rate ``gyr`` (N, 3) rad/s at
+    ``t`` (N,) s exceeds ``rate_min`` rad/s within the first ``within_s`` s, from the first
+    such sample to the last; None when that is less than ``min_s`` s of samples."""
+    t = np.asarray(t, dtype=np.float64)
+    g = np.asarray(gyr, dtype=np.float64)
+    if len(t) < 2:
+        return None
+    n = max(int(round(1.0 / np.median(np.diff(t)))), 1)
+    r2 = np.convolve(np.nan_to_num(np.sum(g * g, axis=1)), np.ones(n) / n, "same")
+    hot = (np.sqrt(r2) > rate_min) & (t < t[0] + within_s)
+    if hot.sum() < min_s * n:
+        return None
+    idx = np.flatnonzero(hot)
+    return float(t[idx[0]]), float(t[idx[-1]])
+
+
+def phone_gyro_offset(t_acc, acc, t_gyr, gyr) -> tuple[float, dict]:
+    """The gyroscope's time offset (s, > 0: its stamps late) against the accelerometer of a
+    phone log that starts by waving the phone (:func:`waving_span`), from the pivot model on
+    that span, and a dict saying how it was found. 0.0 (with the reason) when there is no
+    waving or the estimate is not trusted (``AUTO_MIN_FIT``, ``AUTO_MAX_UNCERTAINTY_S``, or
+    at the search bound)."""
+    span = waving_span(t_gyr, gyr)
+    if span is None:
+        return 0.0, {"used": False, "reason": "no initial waving (1 s RMS rate > 2 rad/s for "
+                                              "5 s within the first 60 s) to measure it on"}
+    try:
+        o = gyro_offset(t_acc, acc, t_gyr, gyr, reference="acc", model="pivot", span_s=span)
+    except ValueError as e:
+        return 0.0, {"used": False, "reason": f"not measurable ({e})", "span_s": span}
+    info = {"span_s": span, "estimate_s": o.offset_s, "uncertainty_s": o.uncertainty_s,
+            "fit": o.fit, "fit_at_zero": o.fit_at_zero,
+            "lever_arm_m": [float(x) for x in o.lever_arm_m],
+            "method": "strapdown.pdr.clock.gyro_offset(reference='acc', model='pivot') on "
+                      "the initial waving"}
+    trusted = (o.fit >= AUTO_MIN_FIT and o.uncertainty_s <= AUTO_MAX_UNCERTAINTY_S
+               and not o.at_bound)
+    if not trusted:
+        info.update(used=False, reason=f"estimate {o.offset_s * 1e3:+.1f} ± "
+                                       f"{o.uncertainty_s * 1e3:.1f} ms, fit {o.fit:.2f} "
+                                       f"not trusted")
+        return 0.0, info
+    info["used"] = True
+    return o.offset_s, info
 
 
 def fit_gyro_matrix(t_ref, ref, t_gyr, gyr, *, offset_s: float = 0.0, reference: str = "mag",
