@@ -19,7 +19,8 @@ deliver them (gyroscope and magnetometer interpolated onto the accelerometer's s
   (lag, correlation, gain and phase of TYPE_GYROSCOPE over the uncalibrated stream by band).
 
 ``--sensitivity``: ``bench/handheld.py`` re-run with the gyroscope delayed by −80…+80 ms on
-every walk (does the pipeline's accuracy, or the rest-to-rest tilt, depend on the clock?).
+every walk (does the pipeline's accuracy, or the rest-to-rest tilt, depend on the clock?), and
+once with the IPIN logs read with ``gyro_time_offset_s="auto"`` (the measured correction).
 
 Run: ``python bench/phone_clock.py [--sensitivity]``.
 """
@@ -35,22 +36,10 @@ from pathlib import Path
 import numpy as np
 
 import strapdown as sd
-from strapdown.pdr.clock import fit_gyro_matrix, gyro_offset, stream_lag
+from strapdown.pdr.clock import fit_gyro_matrix, gyro_offset, stream_lag, waving_span
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 SHIFTS_S = (-0.08, -0.04, 0.0, 0.04, 0.08)
-
-
-def waving_span(rec) -> tuple[float, float] | None:
-    """(start, stop) s of the initial waving: 1 s RMS rotation rate above 2 rad/s within the
-    first 60 s; None if there is none (Microsoft traces)."""
-    n = max(int(round(rec.rate)), 1)
-    r2 = np.convolve(np.nan_to_num(np.sum(rec.gyr ** 2, axis=1)), np.ones(n) / n, "same")
-    hot = (np.sqrt(r2) > 2.0) & (rec.t < rec.t[0] + 60.0)
-    if hot.sum() < 5 * n:
-        return None
-    idx = np.flatnonzero(hot)
-    return float(rec.t[idx[0]]), float(rec.t[idx[-1]])
 
 
 def ms_uncalibrated(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -96,7 +85,7 @@ def main() -> int:
             warnings.simplefilter("ignore")
             rec = sd.load(f)
         name = f.name.replace("IPIN2023_T3_Training", "")[:21]
-        span = waving_span(rec)
+        span = waving_span(rec.t, rec.gyr)
         use = span if span is not None else (float(rec.t[0]), float(rec.t[-1]))
         t, a, g, m = rec.t, rec.acc, rec.gyr, rec.mag
         piv = gyro_offset(t, a, t, g, reference="acc", span_s=use)
@@ -111,6 +100,8 @@ def main() -> int:
               f"{off(piv)} {piv.fit:.2f}/{piv.fit_at_zero:.2f} {lev:>19}  {ms(alt[0])} "
               f"{ms(alt[1])} {ms(walk)}  {off(drc)} {drc.fit:5.2f}  {off(mag)} {mag.fit:5.2f}")
         mats.append((name, rec, use, mag.offset_s, piv.offset_s))
+    print("(Microsoft traces have no waving: their 'acc pivot' is fitted on the walk, where "
+          "the body's own acceleration breaks the pivot model; not a measurement.)")
 
     print("\nGyroscope 3×3 matrix on the same span (M = I: no scale/axis error against that "
           "sensor; eigenvalues of the symmetric factor, misalignment °, fit before → after)")
@@ -118,6 +109,9 @@ def main() -> int:
     for name, rec, use, mag_off, acc_off in mats:
         cells = []
         for ref, o in (("mag", mag_off), ("acc", acc_off)):
+            if ref == "acc" and "ms_indoor" in rec.source:
+                cells.append("— (no waving: walk)")
+                continue
             fm = fit_gyro_matrix(rec.t, rec.mag if ref == "mag" else rec.acc, rec.t, rec.gyr,
                                  reference=ref, offset_s=o, span_s=use)
             sc = " ".join(f"{x:.3f}" for x in fm["scale"])
@@ -150,20 +144,28 @@ def sensitivity() -> int:
     print("bench/handheld.py with the gyroscope delayed by D on every walk (its reading at t "
           "is the file's at t − D); pooled p75 m, and the rest-to-rest rows (tilt ° is the "
           "column after removed/D_int)")
-    for d in SHIFTS_S:
-        out = subprocess.run([sys.executable, __file__, "--run-shifted", str(d)],
-                             capture_output=True, text=True, check=False).stdout
-        print(f"== D = {d * 1e3:+.0f} ms")
+    runs = [(f"D = {d * 1e3:+.0f} ms", ["--run-shifted", str(d)]) for d in SHIFTS_S]
+    runs.append(("IPIN read with gyro_time_offset_s='auto' (measured per log)", ["--run-auto"]))
+    for label, args in runs:
+        out = subprocess.run([sys.executable, __file__, *args], capture_output=True,
+                             text=True, check=False).stdout
+        print(f"== {label}")
         for ln in out.splitlines():
             if ln.startswith(keys) and "pooled" not in ln:
                 print("   " + " ".join(ln.split()))
     return 0
 
 
-def run_shifted(d: float) -> None:
+def run_shifted(d: float | None) -> None:
+    """bench/handheld.py in this process with ``sd.load`` delaying the gyroscope by ``d`` s,
+    or (``d`` None) reading IPIN logs with ``gyro_time_offset_s="auto"``."""
     orig = sd.load
 
     def load(path, *a, **k):
+        if d is None:
+            if "ipin" in str(path):
+                k["gyro_time_offset_s"] = "auto"
+            return orig(path, *a, **k)
         rec = orig(path, *a, **k)
         rec.gyr = np.column_stack([np.interp(rec.t - d, rec.t, rec.gyr[:, i])
                                    for i in range(3)])
@@ -177,6 +179,8 @@ def run_shifted(d: float) -> None:
 if __name__ == "__main__":
     if "--run-shifted" in sys.argv:
         run_shifted(float(sys.argv[sys.argv.index("--run-shifted") + 1]))
+    elif "--run-auto" in sys.argv:
+        run_shifted(None)
     elif "--sensitivity" in sys.argv:
         sys.exit(sensitivity())
     else:
