@@ -8,9 +8,10 @@ with the reference's turn rate ``du/dt × u``). The accelerometer's specific for
 hand's linear acceleration; for a phone waved about a pivot (wrist, elbow) at a lever arm
 ``r`` (sensor frame, m) that is ``α × r + ω × (ω × r)``, so ``f − L(ω, α) r`` is gravity and
 ``df/dt + ω × f = (dL/dt + ω × L) r`` with ``r`` fitted by least squares (``model="pivot"``;
-measured on the IPIN logs' initial waving, it explains 62–83 % of ``df/dt + ω × f`` and finds
-``r`` ≈ 0.1 m along the phone's y axis in every log; the direction model there is biased by
-that term, which is in quadrature with ``ω`` and looks like a time shift).
+measured on the IPIN logs' initial waving, it explains 69–81 % of ``df/dt + ω × f`` and finds
+``r`` 0.09–0.15 m along the phone's +y axis in every log; the direction model there is biased
+by that term, which is in quadrature with ``ω`` and looks like a time shift: its offsets
+scatter by ±35–140 ms).
 
 :func:`gyro_offset` finds the shift of the gyroscope's time stamps that fits the relation best,
 both signals low-passed by the same zero-phase filter (so the filter adds no lag), with a
