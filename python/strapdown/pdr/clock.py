@@ -11,7 +11,7 @@ hand's linear acceleration; for a phone waved about a pivot (wrist, elbow) at a 
 measured on the IPIN logs' initial waving, it explains 69–81 % of ``df/dt + ω × f`` and finds
 ``r`` 0.09–0.15 m along the phone's +y axis in every log; the direction model there is biased
 by that term, which is in quadrature with ``ω`` and looks like a time shift: its offsets
-scatter by ±35–140 ms).
+there have standard errors of 35–140 ms).
 
 :func:`gyro_offset` finds the shift of the gyroscope's time stamps that fits the relation best,
 both signals low-passed by the same zero-phase filter (so the filter adds no lag), with a
