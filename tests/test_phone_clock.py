@@ -196,7 +196,7 @@ def test_ipin_reader_gyro_time_offset_option(tmp_path, vigorous):
     k = (fixed.t > fixed.t[0] + 0.1) & (fixed.t < fixed.t[-1] - 0.1)
     want = np.interp(fixed.t[k] + SHIFT_S, plain.t, plain.gyr[:, 0])
     assert np.allclose(fixed.gyr[k, 0], want, atol=2e-3)
-    for bad in ("late", float("nan"), 5.0):
+    for bad in ("late", float("nan"), 5.0, None):
         with pytest.raises(ValueError, match="gyro_time_offset_s"):
             ipin.read(path, gyro_time_offset_s=bad)
 

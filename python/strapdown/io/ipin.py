@@ -373,7 +373,10 @@ def _gyro_shift(streams: dict, option: float | str, name: str) -> tuple[float, d
         shift, info = phone_gyro_offset(a["t"][ok_a], a["v"][ok_a], g["t"][ok_g],
                                         g["v"][ok_g])
         return float(shift), {"requested": "auto", **info}
-    shift = float(option)
+    try:
+        shift = float(option)
+    except (TypeError, ValueError):
+        shift = math.nan
     if not math.isfinite(shift) or abs(shift) > 1.0:
         raise ValueError(f"ipin.read: gyro_time_offset_s must be a finite number of seconds "
                          f"within ±1 s, got {option!r} ({name})")
