@@ -1,24 +1,36 @@
-//! Kalman + complementary hybrid: a quaternion complementary filter whose accelerometer gain
-//! adapts to the accelerometer's deviation from g, and whose gyroscope bias is estimated by a
-//! small Kalman filter on the complementary filter's own corrections.
+//! Kalman + complementary hybrid: a quaternion complementary filter on a low-passed
+//! accelerometer, with an adaptive accelerometer gain, a magnetic disturbance gate, and a gyro
+//! bias estimated by a small Kalman filter on the filter's own corrections and at rest.
 //!
-//! Design (two published pieces, combined as the "indirect" / complementary Kalman filter):
+//! Design (published pieces, combined as the "indirect" / complementary Kalman filter):
 //! - attitude: the complementary step of [`super::complementary`] (gyro integration, then the
 //!   fraction `k_a = f·dt/(τ_a + dt)` of the inclination correction and `k_m = dt/(τ_m + dt)` of
-//!   the heading-only magnetometer correction), with Valenti, Dryanovski & Xiao's adaptive gain
-//!   ("Keeping a good attitude: a quaternion-based orientation filter for IMUs and MARGs",
-//!   Sensors 15(8), 2015, §5.1, fig. 5): `f = 1` while `|‖a‖ − g| ≤ e_low`, falling linearly to
-//!   `0` at `e_high`, so that accelerations do not tilt the estimate;
+//!   the heading-only magnetometer correction);
+//! - accelerometer low-pass: the inclination correction aims at the accelerometer low-passed
+//!   (first order, `τ_lp`) in the navigation frame of the estimate, not at the last sample. Over
+//!   `τ_lp` a translation's acceleration averages to its velocity change divided by `τ_lp`, so a
+//!   back-and-forth motion cancels while gravity, constant in that frame, stays (VQF's
+//!   accelerometer filter, Laidig & Seel, "VQF: Highly accurate IMU orientation estimation with
+//!   bias estimation and magnetic disturbance rejection", Information Fusion 91, 2023, §3.2).
+//!   Each correction also rotates the stored low-pass, so it stays in the estimate's frame
+//!   (there a still sensor's low-pass is constant and the correction's closed form holds);
+//! - adaptive gain: Valenti, Dryanovski & Xiao's ("Keeping a good attitude: a quaternion-based
+//!   orientation filter for IMUs and MARGs", Sensors 15(8), 2015, §5.1, fig. 5) on the low-passed
+//!   vector: `f = 1` while `|‖a_lp‖ − g| ≤ e_low`, falling linearly to `0` at `e_high`, so that a
+//!   sustained acceleration the low-pass cannot average out does not tilt the estimate;
+//! - magnetometer: gated on the field's norm and dip ([`mag_gate`]);
 //! - bias: the complementary filter is the steady-state form of a Kalman filter on the attitude
 //!   error (Higgins, "A comparison of complementary and Kalman filtering", IEEE TAES 11(3),
 //!   1975); the state it leaves out, a constant gyro bias `b`, shows as a persistent correction.
 //!   A residual bias `b − b̂` drifts the prediction by `R (b − b̂) dt` (navigation frame), which
 //!   the correction `δ` (rotation vector, navigation frame) takes back, so `−δ/dt` observes
 //!   `R (b − b̂)`. A 3-state Kalman filter (random-walk bias, covariance `P`) takes one scalar
-//!   update per observed navigation axis — east and north from the accelerometer, up from the
-//!   magnetometer (never in 6-D, where heading bias is unobservable) — with measurement
-//!   variance `σ_r²/(f² dt)` (a white residual rate of density `σ_r`) and feeds `b̂` back into
-//!   the next prediction: a proportional–integral loop whose integral gain is the Kalman gain.
+//!   update per observed navigation axis — east and north from the accelerometer, up from an
+//!   accepted magnetometer sample (never in 6-D, where heading bias is unobservable) — with
+//!   measurement variance `σ_r²/(f² dt)` (a white residual rate of density `σ_r`) and feeds
+//!   `b̂` back into the next prediction: a proportional–integral loop whose integral gain is the
+//!   Kalman gain. At rest ([`rest`]) the low-passed gyro observes `b` itself on all three
+//!   sensor axes (1σ `σ_rest` per `rest_tau_s`), which also fixes the vertical axis in 6-D.
 //!
 //! Time constants: along an axis observed all the time, the steady-state Kalman gain makes the
 //! bias loop `ḃ = c / T_b` with `T_b = σ_r/σ_rw` (`σ_rw` the bias random walk) and damping
@@ -27,9 +39,18 @@
 //! the time, so there the bias settles more slowly (1/e in about 110 s in the tests). All
 //! settings are rate-independent.
 
+mod bias_model;
+mod mag_gate;
+mod rest;
+
 use super::common::{sane_dt, unit, unit_mag, GyroHold, Init, OrientationFilter};
 use super::complementary::{correct_heading, correct_inclination};
-use crate::quat::{conj, integrate, mul, norm3, to_matrix, to_rotvec, Quat, Vec3};
+use crate::quat::{
+    conj, integrate, mul, norm3, rotate, rotate_inv, to_matrix, to_rotvec, Quat, Vec3,
+};
+use bias_model::BiasModel;
+use mag_gate::{MagGate, MagUse};
+use rest::Rest;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HybridParams {
@@ -37,22 +58,54 @@ pub struct HybridParams {
     pub tau_acc_s: f64,
     /// Heading time constant τ_m (s), > 0.
     pub tau_mag_s: f64,
-    /// Accelerometer deviation from `gravity` (m/s², ≥ 0) up to which the full gain is used.
+    /// Deviation of the low-passed accelerometer's norm from `gravity` (m/s², ≥ 0) up to which
+    /// the full gain is used.
     pub acc_dev_low: f64,
     /// Deviation (m/s², > `acc_dev_low`) at which the gain reaches zero.
     pub acc_dev_high: f64,
     /// Gravity magnitude the deviation is measured from (m/s², > 0).
     pub gravity: f64,
-    /// Density of the correction-rate residual σ_r (rad/s/√Hz, > 0).
+    /// Time constant τ_lp of the navigation-frame accelerometer low-pass (s, ≥ 0; 0: the last
+    /// sample is used as it is).
+    pub acc_lp_tau_s: f64,
+    /// Density of the inclination correction-rate residual σ_r (rad/s/√Hz, > 0).
     pub residual_noise: f64,
+    /// Density of the heading correction-rate residual σ_m (rad/s/√Hz, > 0).
+    pub mag_residual_noise: f64,
     /// Bias random walk σ_rw (rad/s/√s, ≥ 0).
     pub bias_rw: f64,
     /// Initial bias 1σ (rad/s, ≥ 0; 0 disables bias estimation).
     pub bias_init: f64,
     /// Largest believed bias per axis (rad/s, > 0).
     pub bias_clip: f64,
-    /// Innovation gate in standard deviations (≥ 0; 0: no gate).
+    /// Innovation gate of the correction-rate updates in standard deviations (≥ 0; 0: none).
     pub bias_gate: f64,
+    /// Rest: time constant of the gyroscope and accelerometer low-passes (s, > 0).
+    pub rest_tau_s: f64,
+    /// Rest: how long both must stay within their thresholds (s, ≥ 0).
+    pub rest_min_s: f64,
+    /// Rest: largest deviation of the gyroscope from its low-pass (rad/s, > 0).
+    pub rest_gyr: f64,
+    /// Rest: largest deviation of the accelerometer from its low-pass (m/s², > 0).
+    pub rest_acc: f64,
+    /// Rest: 1σ of the low-passed gyroscope as a bias observation over `rest_tau_s` (rad/s,
+    /// ≥ 0; 0: no rest updates).
+    pub rest_bias_noise: f64,
+    /// Magnetic gate: time constant of the reference's tracking (s, > 0).
+    pub mag_ref_tau_s: f64,
+    /// Magnetic gate: largest deviation of the norm from the reference, relative (≥ 0; 0: no
+    /// gate).
+    pub mag_norm_rel: f64,
+    /// Magnetic gate: largest deviation of the dip from the reference (rad, > 0).
+    pub mag_dip: f64,
+    /// A new field becomes the reference after staying steady for this long (s, > 0) ...
+    pub mag_new_s: f64,
+    /// ... of turning faster than this (rad/s, ≥ 0).
+    pub mag_new_min_gyr: f64,
+    /// After this long of continuous rejection (s, > 0) the field is used again ...
+    pub mag_max_reject_s: f64,
+    /// ... with the heading time constant `tau_mag_s` times this (≥ 1).
+    pub mag_reject_factor: f64,
     pub init: Init,
 }
 
@@ -65,14 +118,40 @@ impl Default for HybridParams {
             acc_dev_low: 0.1 * 9.81,
             acc_dev_high: 0.2 * 9.81,
             gravity: 9.81,
+            acc_lp_tau_s: 3.0,
             residual_noise: r(0.15),
+            mag_residual_noise: r(1.8),
             bias_rw: r(0.005),
             bias_init: r(0.5),
             bias_clip: r(2.0),
             bias_gate: 3.0,
+            rest_tau_s: 0.5,
+            rest_min_s: 1.5,
+            rest_gyr: r(2.0),
+            rest_acc: 0.5,
+            rest_bias_noise: r(0.03),
+            mag_ref_tau_s: 20.0,
+            mag_norm_rel: 0.1,
+            mag_dip: r(10.0),
+            mag_new_s: 20.0,
+            mag_new_min_gyr: r(20.0),
+            mag_max_reject_s: 60.0,
+            mag_reject_factor: 2.0,
             init: Init::AccMag,
         }
     }
+}
+
+/// The filter's larger state, boxed so that [`super::Filter`] stays small.
+#[derive(Clone, Debug)]
+struct State {
+    /// Bias covariance (rad²/s²).
+    p: [[f64; 3]; 3],
+    /// The low-passed accelerometer in the estimate's navigation frame (m/s²).
+    acc_lp: Option<Vec3>,
+    rest: Rest,
+    mag: MagGate,
+    model: BiasModel,
 }
 
 #[derive(Clone, Debug)]
@@ -80,8 +159,10 @@ pub struct Hybrid {
     pub params: HybridParams,
     q: Option<Quat>,
     bias: Vec3,
-    p: [[f64; 3]; 3],
     gyro: GyroHold,
+    st: Box<State>,
+    at_rest: bool,
+    mag_rejected: bool,
 }
 
 impl Hybrid {
@@ -91,14 +172,32 @@ impl Hybrid {
             params,
             q: None,
             bias: [0.0; 3],
-            p: [[v, 0.0, 0.0], [0.0, v, 0.0], [0.0, 0.0, v]],
             gyro: GyroHold::default(),
+            st: Box::new(State {
+                p: [[v, 0.0, 0.0], [0.0, v, 0.0], [0.0, 0.0, v]],
+                acc_lp: None,
+                rest: Rest::default(),
+                mag: MagGate::default(),
+                model: BiasModel::default(),
+            }),
+            at_rest: false,
+            mag_rejected: false,
         }
     }
 
     /// Current gyroscope-bias estimate, rad/s (sensor frame; the rate used is `gyr − bias`).
     pub fn gyro_bias(&self) -> Vec3 {
         self.bias
+    }
+
+    /// Whether the last sample was at rest (and its gyroscope used as a bias observation).
+    pub fn at_rest(&self) -> bool {
+        self.at_rest
+    }
+
+    /// Whether the last sample's magnetometer was rejected as disturbed (not used at all).
+    pub fn mag_rejected(&self) -> bool {
+        self.mag_rejected
     }
 
     /// Valenti's gain factor for an accelerometer of norm `n` (m/s²).
@@ -119,10 +218,10 @@ impl Hybrid {
         }
     }
 
-    /// One scalar update: the navigation-axis component `h · b` is observed as `z` with
-    /// variance `r`.
-    fn bias_update(&mut self, h: &Vec3, z: f64, r: f64) {
-        let p = &self.p;
+    /// One scalar update: the component `h · b` is observed as `z` with variance `r`; `gated`
+    /// applies the innovation gate.
+    fn bias_update(&mut self, h: &Vec3, z: f64, r: f64, gated: bool) {
+        let p = &self.st.p;
         let ph = [
             p[0][0] * h[0] + p[0][1] * h[1] + p[0][2] * h[2],
             p[1][0] * h[0] + p[1][1] * h[1] + p[1][2] * h[2],
@@ -134,7 +233,7 @@ impl Hybrid {
         }
         let nu = z - (h[0] * self.bias[0] + h[1] * self.bias[1] + h[2] * self.bias[2]);
         let gate = self.params.bias_gate;
-        if gate > 0.0 && nu * nu > gate * gate * s {
+        if gated && gate > 0.0 && nu * nu > gate * gate * s {
             // A correction far beyond what bias and residual noise explain (a wrong start, an
             // acceleration the gain let through, the return after a long rejection) is attitude
             // error: learnt as bias it would slam the bias to its clip.
@@ -146,9 +245,26 @@ impl Hybrid {
             self.bias[i] = (self.bias[i] + k * nu).clamp(-clip, clip);
             for j in 0..3 {
                 // P − K h P = P − (P h)(P h)ᵀ / s, symmetric by construction.
-                self.p[i][j] -= ph[i] * ph[j] / s;
+                self.st.p[i][j] -= ph[i] * ph[j] / s;
             }
         }
+    }
+
+    /// The navigation-frame low-pass after `an` (m/s²), the new sample in that frame, and the
+    /// fraction of `an` it took.
+    fn low_pass(&mut self, an: Vec3, dt: f64) -> (Vec3, f64) {
+        let (lp, k) = match self.st.acc_lp {
+            Some(mut lp) if self.params.acc_lp_tau_s > 0.0 => {
+                let k = dt / (self.params.acc_lp_tau_s + dt);
+                for i in 0..3 {
+                    lp[i] += k * (an[i] - lp[i]);
+                }
+                (lp, k)
+            }
+            _ => (an, 1.0),
+        };
+        self.st.acc_lp = Some(lp);
+        (lp, k)
     }
 }
 
@@ -156,48 +272,117 @@ impl OrientationFilter for Hybrid {
     fn update(&mut self, gyr: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Option<Quat> {
         let Some(q) = self.q else {
             self.q = self.params.init.initial(acc, mag);
+            if let (Some(q0), Some(_)) = (self.q, unit(acc)) {
+                self.st.acc_lp = Some(rotate(&q0, acc));
+            }
             return self.q;
         };
+        let pr = self.params;
         let dt = sane_dt(dt);
         let g = self.gyro.filter(gyr);
         let b = self.bias;
-        let pred = integrate(&q, &[g[0] - b[0], g[1] - b[1], g[2] - b[2]], dt);
-        let mut q = pred;
-        let estimate_bias = self.params.bias_init > 0.0 && dt > 0.0;
+        let w = [g[0] - b[0], g[1] - b[1], g[2] - b[2]];
+        let pred = integrate(&q, &w, dt);
+        self.at_rest = false;
+        self.mag_rejected = false;
+        if dt == 0.0 {
+            self.q = Some(pred);
+            return self.q;
+        }
+        let estimate_bias = pr.bias_init > 0.0;
         if estimate_bias {
-            let w = self.params.bias_rw * self.params.bias_rw * dt;
+            let v = pr.bias_rw * pr.bias_rw * dt;
             for i in 0..3 {
-                self.p[i][i] += w;
+                self.st.p[i][i] += v;
+            }
+            self.st
+                .model
+                .predict(&to_matrix(&pred), &b, dt, mag.is_some());
+        }
+        let acc_ok = unit(acc).is_some();
+        if estimate_bias && pr.rest_bias_noise > 0.0 {
+            if let Some(rate) = self.st.rest.step(&pr, &g, acc_ok.then_some(acc), dt) {
+                self.at_rest = true;
+                // 1σ per `rest_tau_s` of low-passed samples, as white noise per sample.
+                let r = pr.rest_bias_noise * pr.rest_bias_noise * pr.rest_tau_s / dt;
+                for (i, z) in rate.iter().enumerate() {
+                    let mut h = [0.0; 3];
+                    h[i] = 1.0;
+                    self.bias_update(&h, *z, r, false);
+                }
             }
         }
-        if let (Some(a), true) = (unit(acc), dt > 0.0) {
-            let f = self.gain_factor(norm3(acc));
-            if f > 0.0 {
-                q = correct_inclination(&q, &a, f * dt / (self.params.tau_acc_s + dt));
-            }
-            let m = unit_mag(mag);
-            if let Some(m) = m {
-                q = correct_heading(&q, &m, dt / (self.params.tau_mag_s + dt));
-            }
+        let mut q = pred;
+        // (fraction applied, the tilt it was applied to, Valenti's factor)
+        let mut tilt = None;
+        if acc_ok {
+            let (lp, k_lp) = self.low_pass(rotate(&pred, acc), dt);
             if estimate_bias {
-                // The correction as a navigation-frame rotation vector; its axes separate
-                // cleanly (inclination horizontal, heading about up) to first order.
-                let d = to_rotvec(&mul(&q, &conj(&pred)));
-                // Rows of R (sensor → ENU): the navigation components of a sensor-frame bias.
-                let rm = to_matrix(&pred);
-                let rn = self.params.residual_noise;
-                let base = rn * rn / dt;
-                if f > 0.0 {
-                    let r = base / (f * f);
-                    for i in 0..2 {
-                        let z = dot_row(&rm[i], &self.bias) - d[i] / dt;
-                        self.bias_update(&rm[i], z, r);
-                    }
+                self.st.model.low_pass(k_lp);
+            }
+            let f = self.gain_factor(norm3(&lp));
+            // The sensor-frame direction that reads `lp` through the prediction.
+            if let (true, Some(up)) = (f > 0.0, unit(&rotate_inv(&pred, &lp))) {
+                let k = f * dt / (pr.tau_acc_s + dt);
+                let qi = correct_inclination(&q, &up, k);
+                // The rotation is exactly k times the full tilt (horizontal).
+                let d = to_rotvec(&mul(&qi, &conj(&q)));
+                tilt = Some((k, [-d[0] / k, -d[1] / k], f));
+                q = qi;
+            }
+        }
+        let mut heading = None;
+        if let (Some(m), Some(mu)) = (mag, unit_mag(mag)) {
+            let mn = rotate(&q, m);
+            let (k, accepted) = match self.st.mag.step(&pr, &mn, norm3(&w), dt) {
+                MagUse::Accept => (dt / (pr.tau_mag_s + dt), true),
+                MagUse::Fallback => (dt / (pr.tau_mag_s * pr.mag_reject_factor + dt), false),
+                MagUse::Reject => {
+                    self.mag_rejected = true;
+                    (0.0, false)
                 }
-                if m.is_some() {
-                    let z = dot_row(&rm[2], &self.bias) - d[2] / dt;
-                    self.bias_update(&rm[2], z, base);
+            };
+            if k > 0.0 {
+                let qh = correct_heading(&q, &mu, k);
+                let d = to_rotvec(&mul(&qh, &conj(&q)));
+                // How a tilt error turns the levelled field (`bias_model`); `correct_heading`
+                // has returned early on a vertical field.
+                let h2 = mn[0] * mn[0] + mn[1] * mn[1];
+                let c = if h2 > 0.0 {
+                    [-mn[2] * mn[0] / h2, -mn[2] * mn[1] / h2]
+                } else {
+                    [0.0; 2]
+                };
+                heading = Some((k, -d[2] / k, accepted, c));
+                q = qh;
+            }
+        }
+        if let Some(lp) = self.st.acc_lp {
+            // The low-pass lives in the estimate's navigation frame: the correction moves it.
+            self.st.acc_lp = Some(rotate(&mul(&q, &conj(&pred)), &lp));
+        }
+        if estimate_bias {
+            // Measurements in rad/s (the tilt over τ_a, the heading error over τ_m), so that
+            // the residual noises are densities of a correction rate whatever the gain.
+            let base = pr.residual_noise * pr.residual_noise / dt;
+            if let Some((k, l, f)) = tilt {
+                let s = 1.0 / (pr.tau_acc_s + dt);
+                for (i, li) in l.iter().enumerate() {
+                    let (h, bl) = self.st.model.tilt_row(i);
+                    let h = [h[0] * s, h[1] * s, h[2] * s];
+                    self.bias_update(&h, (li + bl) * s, base / (f * f), true);
                 }
+                self.st.model.correct_tilt(k);
+            }
+            if let Some((k, e, accepted, c)) = heading {
+                if accepted {
+                    let s = 1.0 / (pr.tau_mag_s + dt);
+                    let (h, bu) = self.st.model.up_row(&c);
+                    let h = [h[0] * s, h[1] * s, h[2] * s];
+                    let rm = pr.mag_residual_noise;
+                    self.bias_update(&h, (e + bu) * s, rm * rm / dt, true);
+                }
+                self.st.model.correct_up(k, &c);
             }
         }
         self.q = Some(q);
@@ -207,11 +392,6 @@ impl OrientationFilter for Hybrid {
     fn quat(&self) -> Option<Quat> {
         self.q
     }
-}
-
-#[inline]
-fn dot_row(r: &[f64; 3], v: &Vec3) -> f64 {
-    r[0] * v[0] + r[1] * v[1] + r[2] * v[2]
 }
 
 #[cfg(test)]
@@ -239,8 +419,9 @@ mod tests {
             .map(|w| [w[0] + bias[0], w[1] + bias[1], w[2] + bias[2]])
             .collect();
         let wrong = mul(&from_rotvec(&[0.3, -0.2, 0.1]), &q0);
-        // The bias settles more slowly the longer τ_a (1/e in ≈ 50 s at 2 s, ≈ 110 s at the
-        // default 5 s on this rotation): 2 s keeps the test to 300 s.
+        // The bias settles more slowly the longer τ_a: 2 s keeps the test to 300 s (measured
+        // at the end: 1.2e-4 rad, bias within 2.3e-5 rad/s in 9-D; 9e-5 rad tilt, 2.3e-5 rad/s
+        // in 6-D).
         let params = HybridParams {
             tau_acc_s: 2.0,
             init: Init::Given(wrong),
@@ -258,11 +439,43 @@ mod tests {
         // bias is still seen, and the inclination converges.
         let mut f = Hybrid::new(params);
         run_batch(&mut f, &g, &a, None, Timing::Rate(100.0), &mut out).unwrap();
-        // The unobserved up component lags the rotation, so the bound is looser than in 9-D
-        // (measured: 1.6e-4 rad tilt, 1e-4 rad/s bias).
         let b = f.gyro_bias();
-        assert!(tilt_angle(&out[n], &truth[n]) < 5e-4);
-        assert!((0..3).all(|i| (b[i] - bias[i]).abs() < 3e-4), "{b:?}");
+        assert!(tilt_angle(&out[n], &truth[n]) < 2e-4);
+        assert!((0..3).all(|i| (b[i] - bias[i]).abs() < 1e-4), "{b:?}");
+    }
+
+    #[test]
+    fn bias_model_predicts_the_error_a_bias_leaves() {
+        // A noise-free turn from the true start with a bias the filter does not learn (prior
+        // 1e-12 rad/s, no random walk): the error it leaves through the low-pass, the two correction loops and
+        // the turning is what the linear sensitivities say, to second order in the error.
+        let q0 = normalize(&[0.9, 0.1, 0.3, -0.2]);
+        let (truth, g, a, m) = constant_rate(q0, [0.3, -0.5, 0.4], 0.01, 6000);
+        let bias = [1e-3, -2e-3, 1.5e-3];
+        let mut f = Hybrid::new(HybridParams {
+            bias_init: 1e-12,
+            bias_rw: 0.0,
+            init: Init::Given(q0),
+            ..HybridParams::default()
+        });
+        let (mut worst, mut biggest) = (0.0f64, 0.0f64);
+        for k in 0..truth.len() {
+            let gk = [g[k][0] + bias[0], g[k][1] + bias[1], g[k][2] + bias[2]];
+            let q = f.update(&gk, &a[k], Some(&m[k]), 0.01).unwrap();
+            let e = to_rotvec(&mul(&q, &conj(&truth[k])));
+            let model = f.st.model.error(&bias);
+            for i in 0..3 {
+                worst = worst.max((e[i] - model[i]).abs());
+                biggest = biggest.max(e[i].abs());
+            }
+        }
+        assert!(f.gyro_bias().iter().all(|b| b.abs() < 1e-9));
+        // Measured: the error reaches 0.045 rad (most of it heading: the tilt error turns the
+        // levelled field by tan(64°) times as much), the model is within 6e-4 rad of it.
+        assert!(
+            biggest > 5e-3 && worst < 0.02 * biggest,
+            "{worst} of {biggest}"
+        );
     }
 
     #[test]
