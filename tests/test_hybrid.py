@@ -328,3 +328,23 @@ def test_translation_burst_leaves_the_inclination_bounded():
     q0 = sd.estimate_orientation(gyr, acc, rate=1 / dt, method="hybrid", init=init,
                                  acc_lp_tau_s=0.0, bias_init_dps=0.0).quat_wxyz
     assert np.degrees(tilt_error(q0, ref).max()) > 5.0
+
+
+def test_magnetometer_teaches_the_vertical_bias_of_a_sensor_turning_about_up():
+    # Level, turning at 20 °/s about the vertical for 600 s (never at rest: the rate is beyond
+    # the bias clip), 0.5 °/s bias about the vertical. 6-D cannot see it at all; in 9-D the
+    # heading corrections observe it (σ_m / σ_rw = 360 s). Left unlearnt it would hold the
+    # heading off by bias · tau_mag_s = 5°.
+    dt, n = 0.01, 60000
+    bias = np.array([0.002, -0.003, np.radians(0.5)])
+    truth, gyr, acc, mag = constant_rate(Rotation.from_euler("z", 10, degrees=True),
+                                         [0.0, 0.0, np.radians(20)], dt, n)
+    init = tuple(wxyz(truth[0]))
+    f = so.Hybrid(rate=1 / dt, init=init)
+    q = f.run(gyr + bias, acc, mag)
+    assert abs(f.gyro_bias[2] - bias[2]) < 0.03 * bias[2], f.gyro_bias  # measured 1.4 %
+    assert np.degrees(angle(q[-1], wxyz(truth[-1]))) < 0.2  # measured 0.07°
+    f = so.Hybrid(rate=1 / dt, init=init)
+    f.run(gyr + bias, acc)
+    assert abs(f.gyro_bias[2]) < 0.01 * bias[2], f.gyro_bias
+    assert np.abs(f.gyro_bias[:2] - bias[:2]).max() < 1e-5
