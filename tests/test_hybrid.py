@@ -348,3 +348,26 @@ def test_magnetometer_teaches_the_vertical_bias_of_a_sensor_turning_about_up():
     f.run(gyr + bias, acc)
     assert abs(f.gyro_bias[2]) < 0.01 * bias[2], f.gyro_bias
     assert np.abs(f.gyro_bias[:2] - bias[:2]).max() < 1e-5
+
+
+@pytest.mark.parametrize("north_ut", [0.0, 1e-3, 2.0])
+def test_near_vertical_field_keeps_the_state_finite(north_ut):
+    # At a magnetic pole the heading is undefined (0 µT horizontal) or noise (1 mT of dip:
+    # 89.999°; 2 µT: 87.7°, beyond the 84° where the heading stops teaching the bias). The
+    # tilt-to-heading coupling tan(dip) is capped, so nothing overflows and the inclination is
+    # the accelerometer's as in 6-D.
+    truth, gyr, acc, _ = constant_rate(Rotation.random(random_state=5), [0.3, -0.2, 0.5],
+                                       0.01, 6000)
+    rng = np.random.default_rng(8)
+    gyr = gyr + [0.01, -0.005, 0.008] + rng.normal(scale=0.002, size=gyr.shape)
+    acc = acc + rng.normal(scale=0.05, size=acc.shape)
+    mag = truth.inv().apply([0.0, north_ut, -49.0]) + rng.normal(scale=0.3, size=acc.shape)
+    init = tuple(wxyz(truth[0]))
+    f9, f6 = so.Hybrid(rate=100.0, init=init), so.Hybrid(rate=100.0, init=init)
+    q9, q6 = f9.run(gyr, acc, mag), f6.run(gyr, acc)
+    assert np.isfinite(q9).all() and np.isfinite(f9.gyro_bias).all()
+    assert np.abs(f9.gyro_bias).max() <= np.radians(2.0)
+    ref = wxyz(truth)
+    t9, t6 = tilt_error(q9, ref), tilt_error(q6, ref)
+    assert t9.max() < 1.5 * t6.max(), (t9.max(), t6.max())
+    assert np.degrees(t9[-1000:].max()) < 0.8  # measured 0.45° (0 µT), 0.10° (2 µT)

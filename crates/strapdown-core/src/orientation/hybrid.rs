@@ -52,6 +52,9 @@ use bias_model::BiasModel;
 use mag_gate::{MagGate, MagUse};
 use rest::Rest;
 
+/// Steepest field (tan of the dip) whose heading teaches the bias.
+const MAX_TAN_DIP: f64 = 10.0;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HybridParams {
     /// Inclination time constant τ_a (s), > 0.
@@ -345,15 +348,19 @@ impl OrientationFilter for Hybrid {
             if k > 0.0 {
                 let qh = correct_heading(&q, &mu, k);
                 let d = to_rotvec(&mul(&qh, &conj(&q)));
-                // How a tilt error turns the levelled field (`bias_model`); `correct_heading`
-                // has returned early on a vertical field.
+                // How a tilt error turns the levelled field (`bias_model`): tan(dip) times as
+                // much. Near a vertical field (dip beyond atan(10) = 84°) the heading says
+                // little and the coupling would dwarf the model, so it is capped there and the
+                // bias learns nothing from the heading.
                 let h2 = mn[0] * mn[0] + mn[1] * mn[1];
+                let steep = mn[2] * mn[2] > MAX_TAN_DIP * MAX_TAN_DIP * h2;
+                let t = -mn[2].clamp(-MAX_TAN_DIP * h2.sqrt(), MAX_TAN_DIP * h2.sqrt());
                 let c = if h2 > 0.0 {
-                    [-mn[2] * mn[0] / h2, -mn[2] * mn[1] / h2]
+                    [t * mn[0] / h2, t * mn[1] / h2]
                 } else {
                     [0.0; 2]
                 };
-                heading = Some((k, -d[2] / k, accepted, c));
+                heading = Some((k, -d[2] / k, accepted && !steep, c));
                 q = qh;
             }
         }
