@@ -486,6 +486,26 @@ mod tests {
     }
 
     #[test]
+    fn flags_say_rest_and_rejected_field() {
+        // Still and level: rest once 1.5 s of samples have followed the first; a field 30 %
+        // stronger is rejected.
+        let mut f = Hybrid::new(HybridParams::default());
+        let (g, a) = ([0.0; 3], [0.0, 0.0, 9.81]);
+        let (m, strong) = ([0.0, 20.0, -40.0], [0.0, 26.0, -52.0]);
+        let mut rest_from = None;
+        for k in 0..400 {
+            f.update(&g, &a, Some(&m), 0.01);
+            assert!(!f.mag_rejected());
+            if f.at_rest() && rest_from.is_none() {
+                rest_from = Some(k);
+            }
+        }
+        assert_eq!(rest_from, Some(151));
+        f.update(&g, &a, Some(&strong), 0.01);
+        assert!(f.mag_rejected() && f.at_rest());
+    }
+
+    #[test]
     fn gain_backs_off_under_acceleration() {
         let f = Hybrid::new(HybridParams::default());
         assert_eq!(f.gain_factor(9.81), 1.0);
