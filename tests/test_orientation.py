@@ -134,7 +134,7 @@ def test_imu_inclination_converges_from_wrong_start(method):
     bound = (np.linalg.norm(w) + 2 * 0.1) * dt if method == "madgwick" else 1e-3
     if method == "hybrid":
         # Part of the 66° start is read as bias (the innovation gate passes corrections below
-        # about 16° here) and the bias loop gives it back slowly: 1.9° left after 120 s.
+        # about 16° here) and the bias loop gives it back slowly (0.4° left after 120 s).
         bound = 0.05
     assert err[-1] < bound, err[-1]
 

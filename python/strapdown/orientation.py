@@ -12,9 +12,11 @@ Methods (``METHODS``; output is always the sensor → ENU quaternion ``[w, x, y,
   integrated through the correct ZYX kinematics and ±180° wrapping of the innovations.
 - ``"complementary"``: gyro integration, then a partial rotation towards the accelerometer's
   inclination and the magnetometer's heading with time constants in seconds.
-- ``"hybrid"``: Kalman + complementary hybrid — the complementary filter with Valenti et al.'s
-  (2015) accelerometer gain that backs off as ``|‖a‖ − g|`` grows, and a 3-state Kalman filter
-  estimating the gyroscope bias from the complementary corrections (Higgins 1975).
+- ``"hybrid"``: Kalman + complementary hybrid — a complementary filter on the accelerometer
+  low-passed in the navigation frame, with Valenti et al.'s (2015) gain on that low-pass, a
+  magnetic-disturbance gate and rest detection, and a 3-state Kalman filter estimating the
+  gyroscope bias from the complementary corrections (Higgins 1975) through their exact
+  small-angle sensitivity.
 - ``"madgwick"``: Madgwick's gradient-descent filter (IMU and MARG), in ENU, step for step the
   published algorithm.
 - ``"mahony"``: Mahony's explicit complementary filter with gyroscope-bias integral.
