@@ -85,6 +85,38 @@ class Trajectory:
 
         return write_tum(path, self.t, self.pos, self.quat_wxyz)
 
+    def write_csv(self, path: str | Path) -> Path:
+        """Write as CSV: ``t`` s, position m ENU, velocity m/s ENU, ``quat_wxyz`` sensor → ENU,
+        the quality ``flags`` (bits ``FLAG_*``, 0 = reliable) and ``floor`` (relative to the
+        start floor) where the mode tracks floors. A ``#`` line says what the columns are; the
+        header row names each column with its unit. Floats use ``repr`` (the shortest text that
+        reads back to the same float64), so ``numpy.loadtxt(path, delimiter=",", skiprows=2)``
+        returns the same numbers. Returns the path."""
+        n = len(self)
+        cols = [np.asarray(self.t, np.float64).reshape(n, 1), np.asarray(self.pos, np.float64),
+                np.asarray(self.vel, np.float64), np.asarray(self.quat_wxyz, np.float64)]
+        header = ["t (s)", "east (m)", "north (m)", "up (m)", "v_east (m/s)", "v_north (m/s)",
+                  "v_up (m/s)", "qw", "qx", "qy", "qz"]
+        rows = np.hstack(cols).tolist()
+        flags = np.asarray(self.flags).reshape(n).tolist()
+        extra = [[int(f)] for f in flags]
+        header.append("flags")
+        if self.floor is not None:
+            floor = np.asarray(self.floor).reshape(n)
+            # A float floor may be NaN (no estimate there): keep it as nan, not a made-up 0.
+            vals = (floor.tolist() if np.issubdtype(floor.dtype, np.floating)
+                    else [int(v) for v in floor.tolist()])
+            extra = [e + [v] for e, v in zip(extra, vals, strict=True)]
+            header.append("floor")
+        body = "".join(",".join(map(repr, row + e)) + "\n"
+                       for row, e in zip(rows, extra, strict=True))
+        path = Path(path)
+        note = (f"# strapdown trajectory ({self.mode or 'unknown'} mode): positions from the "
+                "start in ENU (x east, y north, z up), quaternion Hamilton [w, x, y, z] sensor "
+                "-> ENU; flags: quality bits (0 = reliable)")
+        path.write_text(note + "\n" + ",".join(header) + "\n" + body, encoding="utf-8")
+        return path
+
     def __repr__(self) -> str:
         n = len(self)
         dur = float(self.t[-1] - self.t[0]) if n else 0.0

@@ -92,3 +92,69 @@ def non_negative(text: str) -> float:
     if not (math.isfinite(v) and v >= 0):
         raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
     return v
+
+
+def progress(i: int, n: int, what: str, stream=None) -> None:
+    """Progress of ``i`` of ``n`` items on stderr (``what``: the current one). On a terminal
+    the bar is redrawn in place (a newline once ``i == n``); in a log (CI, a pipe) only about
+    every tenth item gets a line, so a long run does not flood the log."""
+    import sys
+
+    out = stream if stream is not None else sys.stderr
+    n = max(n, 1)
+    if out.isatty():
+        bar = "#" * int(30 * i / n)
+        end = "\n" if i >= n else ""
+        print(f"\r[{bar:<30}] {i}/{n} {what[:40]:<40}", end=end, file=out, flush=True)
+    elif i >= n or i % max(1, n // 10) == 0:
+        print(f"{i}/{n} {what}", file=out, flush=True)
+
+
+def recording_files(paths: list[str], format: str | None = None
+                    ) -> tuple[list[Path], list[str]]:
+    """The recordings named by ``paths`` (files, and the files directly in each folder, sorted
+    by name) and one line per entry of a folder that was left out, saying why.
+
+    A file named directly is always kept (reading it reports what is wrong). In a folder a
+    file is kept when a reader recognises its content (``format`` given: every file), except
+    trajectories (TUM: poses, no readings); sub-folders and hidden files are not searched.
+    """
+    from ..io import READERS
+    from ..io._common import read_head
+
+    files: list[Path] = []
+    skipped: list[str] = []
+    for name in paths:
+        p = Path(name)
+        if not p.is_dir():
+            files.append(p)
+            continue
+        for c in sorted(p.iterdir()):
+            if c.name.startswith("."):
+                continue
+            if c.is_dir():
+                skipped.append(f"{c}: a folder (folders inside a folder are not searched)")
+                continue
+            if format is not None:
+                files.append(c)
+                continue
+            try:
+                head = read_head(c)
+            except OSError as e:
+                skipped.append(f"{c}: cannot read it ({e.strerror})")
+                continue
+            kind = None
+            for mod in READERS:
+                try:
+                    if mod.sniff(c, head):
+                        kind = getattr(mod, "FORMAT", mod.__name__.rsplit(".", 1)[-1])
+                        break
+                except Exception:  # a sniffer choking on odd content is a "no"
+                    continue
+            if kind is None:
+                skipped.append(f"{c}: not a recording format strapdown reads")
+            elif kind == "tum":
+                skipped.append(f"{c}: a TUM trajectory (poses, no inertial readings)")
+            else:
+                files.append(c)
+    return files, skipped
