@@ -237,8 +237,9 @@ def real_table(data: Path) -> list[str]:
             try:
                 cal = sd.calibrate_magnetometer(m[pick], a[pick])
             except sd.CalibrationError as e:
-                # the refusal is the answer; min/max (eq 3.26) shows what a naive fit gives
-                mm = sd.calibrate_magnetometer(m[pick], method="min-max")
+                # the refusal is the answer; min/max (eq 3.26) shows what a naive fit gives,
+                # so its own field-strength check is off here
+                mm = sd.calibrate_magnetometer(m[pick], method="min-max", field_range=None)
                 cn = np.linalg.norm(mm.apply(m[half:]), axis=1)
                 reason = str(e).split(":")[1].strip()
                 out.append(f"| {f.parent.name}/{f.name} | {len(m)} | {raw_n.mean():.1f} | "

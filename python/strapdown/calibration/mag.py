@@ -24,6 +24,12 @@ MIN_COVERAGE = 0.3
 #: Largest 1σ of the fit (hard iron as a share of the field, soft-iron elements) still trusted.
 MAX_HARD_SD = 0.02
 MAX_SOFT_SD = 0.02
+#: Largest spread of the samples (1σ along their main axis) as a share of their median norm
+#: below which the sensor was hardly turned: ±1° of wobble, not a calibration motion.
+MIN_TURN = 0.02
+#: Share of the 10 in-plane sectors (36° each) that planar samples must reach; min/max and
+#: the 2-D fits centre a partial arc off its true centre.
+MIN_ARC = 0.9
 
 
 @dataclass
@@ -87,6 +93,11 @@ def _finish(m: np.ndarray, hard, soft, method: str, *, valid: bool, level_only=F
             notes=(), dip=None, field_strength=None) -> MagCalibration:
     hard = np.asarray(hard, float)
     soft = np.asarray(soft, float)
+    for what, v in (("hard iron", hard), ("soft iron", soft)):
+        if not np.isfinite(v).all():
+            raise CalibrationError(f"magnetometer: the {method.split(' (')[0]} result has a "
+                                   f"non-finite {what} ({v.tolist()}): the samples do not "
+                                   "support a fit")
     c = (m - hard) @ soft.T
     nrm = np.linalg.norm(c, axis=1)
     fs = float(np.mean(nrm)) if field_strength is None else float(field_strength)
@@ -102,10 +113,11 @@ def _min_max(m: np.ndarray) -> MagCalibration:
                    notes=["hard iron only: no soft-iron correction"])
 
 
+_PLANES = {"xy": (0, 1), "yz": (1, 2), "xz": (0, 2)}
+
+
 def _report_2d(m: np.ndarray, plane: str) -> MagCalibration:
-    ax = {"xy": (0, 1), "yz": (1, 2), "xz": (0, 2)}.get(plane)
-    if ax is None:
-        raise ValueError(f"plane must be 'xy', 'yz' or 'xz', got {plane!r}")
+    ax = _PLANES[plane]
     other = ({0, 1, 2} - set(ax)).pop()
     r = _core.mag_report_2d(np.ascontiguousarray(m[:, ax]))
     hard = np.zeros(3)
@@ -116,6 +128,74 @@ def _report_2d(m: np.ndarray, plane: str) -> MagCalibration:
     soft[np.ix_(ax, ax)] = r["matrix"]
     return _finish(m, hard, soft, f"report 2-D {plane} (eq 3.26–3.32)", valid=False,
                    notes=[f"θ = {np.degrees(r['theta']):.2f}°, e = {r['e']:.4f}"])
+
+
+def _check_motion(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Refuse samples of a sensor that was hardly turned, whatever the method; return the
+    centred samples and the eigenvalues (ascending, µT²) and eigenvectors of their spread."""
+    spread = m - m.mean(axis=0)
+    evals, evecs = np.linalg.eigh(spread.T @ spread / len(m))
+    if evals[2] <= 0 or evals[1] / evals[2] < THIN:
+        raise CalibrationError(f"magnetometer: the {len(m)} samples barely move (spread "
+                               f"{np.sqrt(max(evals[2], 0)):.3g} µT along one line at most): "
+                               "turn the sensor through all orientations")
+    raw = float(np.median(np.linalg.norm(m, axis=1)))
+    # relative to the readings, not absolute: gauss or mG data must reach the units check
+    if np.sqrt(evals[2]) < MIN_TURN * raw:
+        raise CalibrationError(f"magnetometer: the {len(m)} samples barely move (spread "
+                               f"{np.sqrt(evals[2]):.3g} µT, {100 * np.sqrt(evals[2]) / raw:.2g}"
+                               f" % of the {raw:.3g} µT readings): the sensor was hardly "
+                               "turned; turn it through all orientations")
+    return spread, evals, evecs
+
+
+def _field_error(fs: float, m: np.ndarray, spread: np.ndarray, field_range, what: str,
+                 bound: str = "") -> CalibrationError:
+    raw = float(np.median(np.linalg.norm(m, axis=1)))
+    if field_range[0] <= raw <= field_range[1]:
+        why = (f"the raw readings are {raw:.3g} µT, so the samples do not pin the {what} "
+               f"down (raw-direction coverage {coverage_of(spread)[0]:.2f}) or the field "
+               "changed while recording: turn the sensor through more orientations, in "
+               "one place")
+    else:
+        why = "wrong units (gauss? mG?) or a strong local disturbance"
+    return CalibrationError(f"magnetometer: fitted field strength {fs:.3g} µT is outside "
+                            f"the plausible {bound}{field_range[0]:g}–{field_range[1]:g} µT: "
+                            f"{why}")
+
+
+def _check_result(res: MagCalibration, m: np.ndarray, spread: np.ndarray, field_range, *,
+                  planar: bool, basis: np.ndarray) -> None:
+    """The ellipsoid's checks for the min/max and 2-D results: finite parameters, a field
+    strength within ``field_range``, and the coverage (a warning, as for the ellipsoid)."""
+    name = res.method.split(" (")[0]
+    fs = res.field_strength  # finite: _finish refuses non-finite parameters
+    if field_range is not None:
+        lo, hi = field_range
+        if not planar and not (lo <= fs <= hi):
+            raise _field_error(fs, m, spread, field_range, f"{name} fit")
+        # planar samples show the in-plane part of the field only (any dip is possible):
+        # just the upper bound holds, and a tenth of the lower one catches wrong units
+        if planar and not (0.1 * lo <= fs <= hi):
+            raise _field_error(fs, m, spread, (0.1 * lo, hi), f"{name} fit",
+                               "in-plane ")
+    if planar:
+        # the arc is seen from a least-squares circle centre (Kåsa) of the raw in-plane
+        # samples: from the method's own centre a half turn looks like most of a full one
+        p = spread @ basis[:, 1:]  # the plane's two axes
+        a = np.c_[2 * p, np.ones(len(p))]
+        cx, cy, _ = np.linalg.lstsq(a, (p**2).sum(axis=1), rcond=None)[0]
+        ang = np.arctan2(p[:, 1] - cy, p[:, 0] - cx)
+        arc = len(np.unique(np.floor((ang + np.pi) / (2 * np.pi) * 10).clip(0, 9))) / 10
+        if arc < MIN_ARC:
+            warnings.warn(f"magnetometer: the planar samples cover {arc:.1f} of a full turn "
+                          f"(< {MIN_ARC}): the {name} centre is biased towards the arc; "
+                          "turn the sensor through full circles", CalibrationWarning,
+                          stacklevel=3)
+    elif res.coverage < MIN_COVERAGE:
+        warnings.warn(f"magnetometer: coverage {res.coverage:.2f} is low; the {name} result "
+                      "holds only near the attitudes recorded", CalibrationWarning,
+                      stacklevel=3)
 
 
 def _level_only(m: np.ndarray, normal: np.ndarray, why: str) -> MagCalibration:
@@ -160,8 +240,12 @@ def calibrate_magnetometer(mag, acc=None, *, method: str = "ellipsoid",
     which also finds the soft iron's rotation. ``method``: ``"ellipsoid"`` (checked 3-D fit),
     ``"min-max"`` (eq 3.26, hard iron only), ``"report-2d"`` (eq 3.26–3.32 on ``plane``).
 
-    Checks of the ellipsoid: a positive-definite shape, a field strength within
-    ``field_range`` µT, the field's sign kept (det soft_iron > 0), and the coverage. Planar or
+    Checks of every method: a sensor hardly turned (spread below ``MIN_TURN`` of the
+    readings) or a non-finite result raises :class:`CalibrationError`; a field strength
+    outside ``field_range`` µT too (planar samples: the in-plane part, so only the upper bound
+    and a tenth of the lower); low coverage (planar: an arc short of a full turn) warns.
+    Checks of the ellipsoid: a positive-definite shape, the field's sign kept (det
+    soft_iron > 0), and the fit's uncertainty. Planar or
     thin-band data gives a 2-D calibration labelled ``level_only`` (``valid_3d=False``) with
     a :class:`CalibrationWarning`, or :class:`CalibrationError` if ``require_3d``; data that
     supports no fit raises :class:`CalibrationError` with the reason. Samples whose ``mag`` or
@@ -188,20 +272,17 @@ def calibrate_magnetometer(mag, acc=None, *, method: str = "ellipsoid",
                                    "and acc, need at least 10")
         a = a[keep]
     m = m[keep]
-    if method == "min-max":
-        return _min_max(m)
-    if method == "report-2d":
-        return _report_2d(m, plane)
-    if method != "ellipsoid":
+    if method not in ("ellipsoid", "min-max", "report-2d"):
         raise ValueError(f"calibrate_magnetometer: unknown method {method!r}; expected "
                          "'ellipsoid', 'min-max' or 'report-2d'")
-    spread = m - m.mean(axis=0)
-    evals, evecs = np.linalg.eigh(spread.T @ spread / len(m))
-    if evals[2] <= 0 or evals[1] / evals[2] < THIN:
-        raise CalibrationError(f"magnetometer: the {len(m)} samples barely move (spread "
-                               f"{np.sqrt(max(evals[2], 0)):.3g} µT along one line at most): "
-                               "turn the sensor through all orientations")
+    if method == "report-2d" and plane not in _PLANES:
+        raise ValueError(f"plane must be 'xy', 'yz' or 'xz', got {plane!r}")
+    spread, evals, evecs = _check_motion(m)
     thin = evals[0] / evals[2]
+    if method != "ellipsoid":
+        res = _min_max(m) if method == "min-max" else _report_2d(m, plane)
+        _check_result(res, m, spread, field_range, planar=thin < THIN, basis=evecs)
+        return res
     if thin < THIN:
         why = (f"the samples lie in a plane (spread ratio {thin:.4f} < {THIN}: planar or "
                "thin-band motion)")
@@ -214,6 +295,9 @@ def calibrate_magnetometer(mag, acc=None, *, method: str = "ellipsoid",
             if np.linalg.norm(up) > 0.9:
                 normal = up  # level motion: the plane of the heading is the horizontal
         res = _level_only(m, normal, why)
+        if field_range is not None and not (0.1 * lo <= res.field_strength <= hi):
+            raise _field_error(res.field_strength, m, spread, (0.1 * lo, hi),
+                               "level-only ellipse", "in-plane ")
         warnings.warn(f"magnetometer: {why}: returning a 2-D calibration valid only for "
                       "level motion", CalibrationWarning, stacklevel=2)
         return res
@@ -261,16 +345,7 @@ def calibrate_magnetometer(mag, acc=None, *, method: str = "ellipsoid",
                                f"soft_iron {np.linalg.det(soft):.3g}, rotation "
                                f"{_turn_deg(soft):.0f}°): the samples do not support a fit")
     if field_range is not None and not (field_range[0] <= fs <= field_range[1]):
-        raw = float(np.median(np.linalg.norm(m, axis=1)))
-        if field_range[0] <= raw <= field_range[1]:
-            why = (f"the raw readings are {raw:.3g} µT, so the samples do not pin the ellipsoid "
-                   f"down (raw-direction coverage {coverage_of(spread)[0]:.2f}) or the field "
-                   "changed while recording: turn the sensor through more orientations, in "
-                   "one place")
-        else:
-            why = "wrong units (gauss? mG?) or a strong local disturbance"
-        raise CalibrationError(f"magnetometer: fitted field strength {fs:.3g} µT is outside "
-                               f"the plausible {field_range[0]:g}–{field_range[1]:g} µT: {why}")
+        raise _field_error(fs, m, spread, field_range, "ellipsoid")
     res = _finish(m, hard, soft, method_name, valid=True, notes=notes, dip=dip,
                   field_strength=fs)
     if std is None:
