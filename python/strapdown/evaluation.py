@@ -29,13 +29,21 @@ Time association: the estimate is linearly interpolated at the reference's times
 overlap of the two time ranges (a reference at 60 Hz and an IMU at 100 Hz both work);
 reference samples outside the overlap are dropped with a warning; no overlap is a ValueError
 naming both ranges.
+
+Time offset (``evaluate(..., time_offset_s=)``): a reference on its own clock (a T265 or VICON
+log) is moved onto the estimate's clock by adding ``time_offset_s`` to its times before the
+association. ``"estimate"`` finds it from the data (:func:`estimate_time_offset`): the lag that
+maximises the normalised correlation of two profiles that no spatial alignment changes — the
+speed ``|d pos/dt|`` and, where both sides have orientations, the rotation-rate norm — resampled
+onto one grid, refined to a fraction of a grid step by a parabola through the peak. It runs
+before (and independently of) any spatial alignment.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -44,9 +52,10 @@ import numpy as np
 from .recording import Recording
 from .trajectory import Trajectory
 
-__all__ = ["ALIGNMENTS", "Alignment", "Evaluation", "EvaluationWarning", "align",
-           "LeverArmFit", "associate", "ate", "evaluate", "lever_arm_from_checkpoints",
-           "pyshoe_armse", "rpe", "stride_lengths", "umeyama"]
+__all__ = ["ALIGNMENTS", "OFFSET_METHODS", "Alignment", "Evaluation", "EvaluationWarning",
+           "LeverArmFit", "TimeOffset", "align", "associate", "ate", "estimate_time_offset",
+           "evaluate", "lever_arm_from_checkpoints", "pyshoe_armse", "rpe", "stride_lengths",
+           "umeyama"]
 
 ALIGNMENTS = ("none", "start", "start_yaw", "pyshoe", "se3", "sim3", "4dof")
 
@@ -143,31 +152,61 @@ def align(est: np.ndarray, ref: np.ndarray, kind: str = "se3", *,
     return Alignment(kind, R, ref[0] - R @ est[0])
 
 
-def _ref_arrays(ref: Any, notes: list | None = None) -> tuple[np.ndarray, np.ndarray, Any]:
-    """(t, pos, checkpoints) of a reference: a Recording with truth, a Trajectory, a TUM path
-    or a ``(t, pos)`` pair. Notes about repairs are appended to ``notes``."""
+def _est_arrays(traj: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(t, pos, quat_wxyz or None) of an estimate: a Trajectory, a TUM path, ``(t, pos)`` or
+    ``(t, pos, quat_wxyz)``."""
+    if isinstance(traj, Trajectory):
+        return traj.t, traj.pos, traj.quat_wxyz
+    if isinstance(traj, (str, Path)):
+        from .io import read_tum
+
+        return read_tum(traj)
+    if len(traj) == 3:
+        t, pos, q = traj
+        return np.asarray(t, float), np.asarray(pos, float), np.asarray(q, float)
+    t_est, p_est = (np.asarray(a, float) for a in traj)
+    return t_est, p_est, None
+
+
+def _ref_arrays(ref: Any, notes: list | None = None
+                ) -> tuple[np.ndarray, np.ndarray, Any, tuple | None]:
+    """(t, pos, checkpoints, (t_q, quat_wxyz) or None) of a reference: a Recording with truth,
+    a Trajectory, a TUM path, ``(t, pos)`` or ``(t, pos, quat_wxyz)``. The orientations have
+    their own times (a Recording marks them valid apart from the positions). Notes about
+    repairs are appended to ``notes``."""
     if isinstance(ref, (str, Path)):
         from .io import read_tum
 
-        t, pos, _ = read_tum(ref)
-        return np.asarray(t, float), np.asarray(pos, float), None
+        t, pos, q = read_tum(ref)
+        t = np.asarray(t, float)
+        return t, np.asarray(pos, float), None, (t, q)
     if isinstance(ref, Trajectory):
-        return ref.t, ref.pos, None
+        return ref.t, ref.pos, None, (ref.t, ref.quat_wxyz)
     if isinstance(ref, Recording):
         tr = ref.truth
         if tr is None or (tr.pos is None and tr.checkpoints is None):
             raise ValueError(f"{ref.source or 'reference'}: the recording has no reference "
                              "positions or checkpoints")
+        quats = None
+        if tr.quat_wxyz is not None:
+            q = np.asarray(tr.quat_wxyz, float)
+            okq = np.isfinite(q).all(1)
+            if tr.quat_valid is not None:
+                okq &= np.asarray(tr.quat_valid, bool)
+            quats = (np.asarray(ref.t, float)[okq], q[okq])
         if tr.pos is None:
-            return np.empty(0), np.empty((0, 3)), tr.checkpoints
+            return np.empty(0), np.empty((0, 3)), tr.checkpoints, quats
         pos = np.asarray(tr.pos, float)
         t = np.asarray(ref.t, float)
         ok = np.isfinite(pos).all(1)
         if tr.pos_valid is not None:
             ok &= np.asarray(tr.pos_valid, bool)
-        return t[ok], pos[ok], tr.checkpoints
+        return t[ok], pos[ok], tr.checkpoints, quats
+    if len(ref) == 3:
+        t, pos, q = (np.asarray(a, float) for a in ref)
+        return t, pos, None, (t, q)
     t, pos = ref
-    return np.asarray(t, float), np.asarray(pos, float), None
+    return np.asarray(t, float), np.asarray(pos, float), None, None
 
 
 def associate(t_est: np.ndarray, pos_est: np.ndarray, t_ref: np.ndarray,
@@ -196,6 +235,284 @@ def associate(t_est: np.ndarray, pos_est: np.ndarray, t_ref: np.ndarray,
     tr = t_ref[inside]
     est = np.column_stack([np.interp(tr, t_est, pos_est[:, i]) for i in range(pos_est.shape[1])])
     return tr, est, pos_ref[inside]
+
+
+OFFSET_METHODS = ("auto", "speed", "rotation_rate")
+#: Below this peak correlation two profiles are not taken to match at any lag (ValueError).
+MIN_PEAK_CORRELATION = 0.5
+#: A peak that beats the best correlation at another lag by less than this is ambiguous
+#: (EvaluationWarning): a periodic gait can match one step early or late almost as well.
+MIN_PEAK_MARGIN = 0.05
+#: An interval longer than this many median sample periods is a gap (occluded markers):
+#: no profile value is made up across it.
+_GAP_FACTOR = 5.0
+
+
+@dataclass
+class TimeOffset:
+    """The clock offset an evaluation used.
+
+    ``offset_s`` s is *added to the reference's times* to put them on the estimate's clock: a
+    reference whose clock reads 9.63 s at the instant the estimate's reads 10.00 s needs
+    ``+0.37``. ``method``: ``"given"``, or the profile whose correlation found it:
+    ``"speed"`` (``|d pos/dt|``) or ``"rotation_rate"`` (the norm of the angular rate, both
+    frame-free). For an estimated offset: ``peak_correlation`` (Pearson r of the two profiles
+    at the offset, ≤ 1), ``next_peak_correlation`` / ``next_peak_offset_s`` (the best r at a
+    lag outside the main peak, NaN if none: how distinct the peak is), ``max_offset_s`` (the
+    search window, ±s), ``grid_s`` (the common grid's step, s) and ``candidates`` (every
+    profile tried: method → (offset s, peak r, next peak r), or the reason it was not usable).
+    """
+
+    offset_s: float
+    method: str = "given"
+    peak_correlation: float = math.nan
+    next_peak_correlation: float = math.nan
+    next_peak_offset_s: float = math.nan
+    max_offset_s: float = math.nan
+    grid_s: float = math.nan
+    candidates: dict = field(default_factory=dict)
+
+    def describe(self) -> str:
+        """One line: the offset, the sign convention and, when estimated, how and how well."""
+        head = f"time offset {self.offset_s:+.4f} s added to the reference's times"
+        if self.method == "given":
+            return head + " (given)"
+        nxt = ("no other peak" if not math.isfinite(self.next_peak_correlation) else
+               f"next best {self.next_peak_correlation:.3f} at {self.next_peak_offset_s:+.2f} s")
+        others = [f"{k.replace('_', ' ')} {v[0]:+.4f} s (r {v[1]:.3f})"
+                  for k, v in self.candidates.items() if k != self.method and
+                  not isinstance(v, str)]
+        return (head + f" (estimated from the {self.method.replace('_', ' ')} profiles: peak "
+                f"correlation {self.peak_correlation:.3f}, {nxt}; search ±{self.max_offset_s:g}"
+                f" s" + ("; also " + ", ".join(others) if others else "") + ")")
+
+
+def _at(t: np.ndarray, x: np.ndarray, s: np.ndarray, kind: str) -> np.ndarray:
+    """``x`` (positions, or quaternions by slerp) at the times ``s`` inside ``t``'s range."""
+    i = np.clip(np.searchsorted(t, s, side="right") - 1, 0, len(t) - 2)
+    f = np.clip((s - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0)
+    if kind == "speed":
+        return x[i] + f[:, None] * (x[i + 1] - x[i])
+    from .rotations import slerp
+
+    return slerp(x[i], x[i + 1], f)
+
+
+def _profile(t: np.ndarray, x: np.ndarray, kind: str, dt: float,
+             span_s: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(t0, value, valid)``: the speed (``kind="speed"``, ``x`` (N, 3) m) in m/s or the
+    rotation-rate norm (``"rotation_rate"``, ``x`` (N, 4) wxyz) in rad/s on the grid
+    ``t0 + k·dt``, each the motion between ``±span_s/2`` about the grid time divided by
+    ``span_s`` (differencing over a span, not per sample, keeps position noise from swamping
+    the speed); ``valid`` False where the span is not inside the record or crosses a gap."""
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    ok = np.isfinite(t) & np.isfinite(x).all(axis=1)
+    t, x = t[ok], x[ok]
+    if len(t) > 1:
+        keep = np.r_[True, np.diff(t) > 0]
+        t, x = t[keep], x[keep]
+    if len(t) < 3:
+        return (float(t[0]) if len(t) else 0.0), np.zeros(0), np.zeros(0, bool)
+    dts = np.diff(t)
+    h = max(span_s, dt)
+    n = int(np.floor((t[-1] - t[0]) / dt)) + 1
+    g = t[0] + np.arange(n) * dt
+    lo, hi = g - h / 2, g + h / 2
+    # a span that crosses a gap (occluded markers, dropped samples) would bridge it
+    gap_cum = np.r_[0, np.cumsum(dts > _GAP_FACTOR * np.median(dts))]
+    i_lo = np.clip(np.searchsorted(t, lo, side="right") - 1, 0, len(t) - 2)
+    i_hi = np.clip(np.searchsorted(t, hi, side="right") - 1, 0, len(t) - 2)
+    m = (lo >= t[0]) & (hi <= t[-1]) & (gap_cum[i_hi + 1] - gap_cum[i_lo] == 0)
+    a, b = _at(t, x, lo, kind), _at(t, x, hi, kind)
+    if kind == "speed":
+        v = np.linalg.norm(b - a, axis=1) / h
+    else:
+        from .rotations import angle_between
+
+        v = np.asarray(angle_between(b, a), float) / h
+    return float(t[0]), np.where(m, v, 0.0), m
+
+
+def _masked_ncc(x: np.ndarray, mx: np.ndarray, y: np.ndarray, my: np.ndarray, k_lo: int,
+                k_hi: int, min_n: float) -> np.ndarray:
+    """Pearson r of ``x[j + k]`` against ``y[j]`` over the ``j`` valid in both, for every lag
+    ``k`` in ``k_lo..k_hi`` (NaN where fewer than ``min_n`` samples overlap or one side is
+    constant there). Six FFT cross-correlations, so hours of data cost well under a second."""
+    from scipy.signal import correlate
+
+    fx, fy = mx.astype(float), my.astype(float)
+    x = np.where(mx, x - x[mx].mean(), 0.0)  # centred: the sums below cancel less
+    y = np.where(my, y - y[my].mean(), 0.0)
+
+    def c(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return correlate(a, b, mode="full", method="fft")[k_lo + len(b) - 1:k_hi + len(b)]
+
+    n = np.round(c(fx, fy))
+    sx, sy = c(x, fy), c(fx, y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vx = c(x * x, fy) - sx**2 / n
+        vy = c(fx, y * y) - sy**2 / n
+        r = (c(x, y) - sx * sy / n) / np.sqrt(vx * vy)
+    tiny_x, tiny_y = 1e-9 * np.sum(x * x), 1e-9 * np.sum(y * y)
+    r[(n < min_n) | ~(vx > tiny_x) | ~(vy > tiny_y)] = np.nan
+    return np.clip(r, -1.0, 1.0)
+
+
+def _offset_from(pe: tuple, pr: tuple, dt: float, max_offset_s: float
+                 ) -> tuple[float, float, float, float]:
+    """``(offset s, peak r, next peak r, next peak offset s)`` of two grid profiles; raises
+    ValueError when no lag in ±``max_offset_s`` has enough overlap or the best lies at the
+    edge of the window (the true one may be outside it)."""
+    t0e, x, mx = pe
+    t0r, y, my = pr
+    # est sample j + k (time t0e + (j + k) dt) against ref sample j (t0r + j dt): the ref's
+    # clock needs t0e + k dt - t0r added.
+    k_lo = max(math.ceil((-max_offset_s - t0e + t0r) / dt - 1e-9), -(len(y) - 1))
+    k_hi = min(math.floor((max_offset_s - t0e + t0r) / dt + 1e-9), len(x) - 1)
+    min_n = max(3.0, 0.5 * min(mx.sum(), my.sum()))
+    if k_hi - k_lo < 2 or min(mx.sum(), my.sum()) < 3:
+        raise ValueError(f"the time ranges do not overlap at any offset within "
+                         f"±{max_offset_s:g} s")
+    r = _masked_ncc(x, mx, y, my, k_lo, k_hi, min_n)
+    if not np.isfinite(r).any():
+        raise ValueError(f"no offset within ±{max_offset_s:g} s leaves half of the shorter "
+                         f"record overlapping with motion on both sides")
+    i = int(np.nanargmax(r))
+
+    def tau(j: float) -> float:
+        return t0e + (k_lo + j) * dt - t0r
+
+    if i == 0 or i == len(r) - 1 or not (np.isfinite(r[i - 1]) and np.isfinite(r[i + 1])):
+        raise ValueError(f"the best match (r {r[i]:.3f}) lies at the edge of the search, at "
+                         f"{tau(i):+.3f} s: the offset may be larger than ±{max_offset_s:g} s "
+                         f"(raise max_offset_s, or give time_offset_s)")
+    a, b, cc = r[i - 1], r[i], r[i + 1]
+    den = a - 2 * b + cc
+    d = float(np.clip(0.5 * (a - cc) / den, -0.5, 0.5)) if den < 0 else 0.0
+    peak = float(min(1.0, b - 0.25 * (a - cc) * d))
+    # a competitor is a separate peak (risen at least MIN_PEAK_MARGIN above the dips between
+    # it and higher ground), not a noise ripple on the main peak's flank
+    from scipy.signal import find_peaks
+
+    peaks, _ = find_peaks(np.nan_to_num(r, nan=-1.0), prominence=MIN_PEAK_MARGIN)
+    peaks = peaks[peaks != i]
+    if len(peaks):
+        j = int(peaks[np.argmax(r[peaks])])
+        nxt, nxt_t = float(r[j]), tau(j)
+    else:
+        nxt, nxt_t = math.nan, math.nan
+    return tau(i + d), peak, nxt, nxt_t
+
+
+def _median_dt(t: np.ndarray) -> float:
+    d = np.diff(np.asarray(t, float))
+    d = d[np.isfinite(d) & (d > 0)]
+    return float(np.median(d)) if len(d) else math.inf
+
+
+def _estimate_offset(est: tuple, ref: tuple, *, max_offset_s: float, method: str,
+                     span_s: float, grid_s: float | None) -> TimeOffset:
+    """:func:`estimate_time_offset` on arrays: ``est`` = (t, pos, quat | None), ``ref`` =
+    (t, pos, (t, quat) | None)."""
+    if method not in OFFSET_METHODS:
+        raise ValueError(f"time offset: method {method!r} is not one of {OFFSET_METHODS}")
+    if not (math.isfinite(max_offset_s) and max_offset_s > 0):
+        raise ValueError(f"time offset: max_offset_s must be a finite number > 0 s, got "
+                         f"{max_offset_s!r}")
+    te, pe, qe = est
+    tr, pr, qr = ref
+    pairs: dict[str, tuple] = {}
+    if method in ("auto", "speed") and len(tr) >= 3:
+        pairs["speed"] = ((te, pe), (tr, pr))
+    if method in ("auto", "rotation_rate") and qe is not None and qr is not None:
+        pairs["rotation_rate"] = ((te, qe), qr)
+    if not pairs:
+        need = {"speed": "dense reference positions",
+                "rotation_rate": "orientations in both the estimate and the reference",
+                "auto": "dense reference positions, or orientations on both sides"}[method]
+        raise ValueError(f"time offset: cannot estimate it ({method}): it needs {need}")
+    if grid_s is None:
+        fine = min(_median_dt(s[0]) for pair in pairs.values() for s in pair)
+        dt = float(np.clip(fine, 1e-3, 1e-2))
+    else:
+        dt = float(grid_s)
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"time offset: grid_s must be > 0 s, got {grid_s!r}")
+    found: dict[str, Any] = {}
+    for name, (a, b) in pairs.items():
+        pa, pb = _profile(*a, name, dt, span_s), _profile(*b, name, dt, span_s)
+        flat = [w for w, p in (("estimate", pa), ("reference", pb))
+                if not p[2].any() or np.ptp(p[1][p[2]]) == 0]
+        if flat:
+            found[name] = f"the {' and '.join(flat)}'s {name.replace('_', ' ')} is constant"
+            continue
+        try:
+            found[name] = _offset_from(pa, pb, dt, max_offset_s)
+        except ValueError as e:
+            found[name] = str(e)
+    ok = {k: v for k, v in found.items() if not isinstance(v, str)
+          and v[1] >= MIN_PEAK_CORRELATION}
+    if not ok:
+        why = "; ".join(f"{k.replace('_', ' ')}: " + (v if isinstance(v, str) else
+                        f"best correlation {v[1]:.3f} at {v[0]:+.3f} s, below "
+                        f"{MIN_PEAK_CORRELATION}") for k, v in found.items())
+        raise ValueError(f"time offset: no distinct match of the estimate's and the "
+                         f"reference's motion within ±{max_offset_s:g} s ({why}); give "
+                         f"time_offset_s as a number")
+
+    best = max(ok, key=lambda k: ok[k][1])
+    off, peak, nxt, nxt_t = ok[best]
+    if math.isfinite(nxt) and peak - nxt < MIN_PEAK_MARGIN:
+        warnings.warn(f"time offset: the correlation peak is not distinct ({best}: r "
+                      f"{peak:.3f} at {off:+.3f} s, {nxt:.3f} at {nxt_t:+.3f} s); the offset "
+                      f"may be off by a step of a periodic motion: check it, or give "
+                      f"time_offset_s", EvaluationWarning, stacklevel=3)
+    return TimeOffset(offset_s=off, method=best, peak_correlation=peak,
+                      next_peak_correlation=nxt, next_peak_offset_s=nxt_t,
+                      max_offset_s=float(max_offset_s), grid_s=dt,
+                      candidates={k: (v if isinstance(v, str) else v[:3])
+                                  for k, v in found.items()})
+
+
+def estimate_time_offset(traj: Any, ref: Any, *, max_offset_s: float = 5.0,
+                         method: str = "auto", span_s: float = 0.1,
+                         grid_s: float | None = None) -> TimeOffset:
+    """The offset (s) to add to the reference's times to put them on the estimate's clock,
+    found from the data, before and independently of any spatial alignment.
+
+    Both sides become frame-free profiles — the speed ``|d pos/dt|`` (m/s) and, when both
+    carry orientations, the rotation-rate norm (rad/s) — resampled onto grids of one step
+    (the finer median sample period, clipped to 1…10 ms), each the motion over ``span_s`` s
+    about the grid time divided by ``span_s``, none made up across gaps. The lag maximising
+    their normalised (Pearson) correlation over the samples valid in both, within
+    ±``max_offset_s``, is refined by a parabola through the peak and its neighbours.
+    ``method="auto"`` tries every profile available and keeps the one with the highest peak
+    correlation.
+
+    Args:
+        traj: the estimate, as :func:`evaluate` takes it (``(t, pos)`` or
+            ``(t, pos, quat_wxyz)`` too).
+        ref: the reference, as :func:`evaluate` takes it (``(t, pos, quat_wxyz)`` too); a
+            :class:`~strapdown.Recording` contributes ``truth.pos`` and ``truth.quat_wxyz``.
+        max_offset_s: the search window, ±s.
+        method: one of :data:`OFFSET_METHODS`.
+        span_s: the time (s) over which both profiles difference position / orientation.
+        grid_s: grid step (s); None picks it as above.
+
+    Returns:
+        :class:`TimeOffset` with the figures of the match.
+
+    Raises:
+        ValueError: no profile can be made, the ranges do not overlap at any offset in the
+            window, the best correlation is below :data:`MIN_PEAK_CORRELATION` or lies at the
+            window's edge. A peak less than :data:`MIN_PEAK_MARGIN` above the best at another
+            lag warns (EvaluationWarning).
+    """
+    te, pe, qe = _est_arrays(traj)
+    tr, pr, _, qr = _ref_arrays(ref)
+    return _estimate_offset((te, pe, qe), (tr, pr, qr), max_offset_s=max_offset_s,
+                            method=method, span_s=span_s, grid_s=grid_s)
 
 
 def _stats(err: np.ndarray) -> dict[str, float]:
@@ -271,7 +588,9 @@ class Evaluation:
     """Figures of one estimate against one reference (all m unless named ``_pct``/``_deg``).
 
     ``armse_2d``: PyShoe's 2-D ARMSE m (:func:`pyshoe_armse`) when the dense reference was
-    scored with ``align="pyshoe"``, else None (the metric belongs to that protocol)."""
+    scored with ``align="pyshoe"``, else None (the metric belongs to that protocol).
+    ``time_offset``: the :class:`TimeOffset` added to the reference's times, None when the
+    two were taken to share a clock."""
 
     alignment: Alignment
     t: np.ndarray
@@ -287,6 +606,7 @@ class Evaluation:
     checkpoint_errors: np.ndarray | None = None
     checkpoint_t: np.ndarray | None = None
     notes: list = field(default_factory=list)
+    time_offset: TimeOffset | None = None
 
     @property
     def error(self) -> np.ndarray:
@@ -294,7 +614,8 @@ class Evaluation:
         return np.linalg.norm(self.est - self.ref, axis=1)
 
     def summary(self) -> str:
-        lines = [f"alignment {self.alignment.kind} (yaw {self.alignment.yaw_deg:+.1f}°"
+        lines = [] if self.time_offset is None else [self.time_offset.describe()]
+        lines += [f"alignment {self.alignment.kind} (yaw {self.alignment.yaw_deg:+.1f}°"
                  + (f", scale {self.alignment.scale:.4f}" if self.alignment.kind == "sim3"
                     else "") + ")"]
         a = self.ate
@@ -335,33 +656,80 @@ align_fn = align
 
 def evaluate(traj: Trajectory | str | Path | tuple, ref: Any, *, align: str | None = None,
              rpe_delta_m: float = 1.0, rpe_delta_s: float = 1.0,
-             checkpoint_align: str = "start_yaw") -> Evaluation:
+             checkpoint_align: str = "start_yaw", time_offset_s: float | str | None = None,
+             max_offset_s: float = 5.0, time_offset_method: str = "auto") -> Evaluation:
     """Score ``traj`` against ``ref``.
 
     Args:
-        traj: a :class:`Trajectory`, a TUM file path, or ``(t, pos)`` (s, m).
+        traj: a :class:`Trajectory`, a TUM file path, ``(t, pos)`` or ``(t, pos, quat_wxyz)``
+            (s, m; orientations only serve ``time_offset_s="estimate"``).
         ref: a :class:`~strapdown.Recording` with ``truth.pos`` (dense) and/or
-            ``truth.checkpoints``, a :class:`Trajectory`, a TUM file path, or ``(t, pos)``.
+            ``truth.checkpoints``, a :class:`Trajectory`, a TUM file path, ``(t, pos)`` or
+            ``(t, pos, quat_wxyz)``.
         align: one of :data:`ALIGNMENTS` for the dense reference; None picks ``"se3"``.
         rpe_delta_m, rpe_delta_s: RPE intervals in m of reference path and in s.
         checkpoint_align: alignment fitted on the checkpoints (default ``"start_yaw"``).
+        time_offset_s: None (default): both share one clock. A number (s) is added to the
+            reference's times (dense and checkpoints) before the association: a VICON log
+            whose clock reads 9.63 s when the estimate's reads 10.00 s takes ``0.37``.
+            ``"estimate"``: found from the data by :func:`estimate_time_offset` (before
+            any spatial alignment), searched within ±``max_offset_s`` s with
+            ``time_offset_method`` (one of :data:`OFFSET_METHODS`).
+        max_offset_s, time_offset_method: see ``time_offset_s``.
 
     Returns:
         :class:`Evaluation`; with checkpoints only, ``ate`` is empty and the final error is
         the error at the last checkpoint. ``armse_2d`` (PyShoe's metric) only with
-        ``align="pyshoe"`` and a dense reference.
-    """
-    if isinstance(traj, Trajectory):
-        t_est, p_est = traj.t, traj.pos
-    elif isinstance(traj, (str, Path)):
-        from .io import read_tum
+        ``align="pyshoe"`` and a dense reference. ``time_offset`` the offset used (None when
+        none was asked); ``t`` is then on the estimate's clock.
 
-        t_est, p_est, _ = read_tum(traj)
-    else:
-        t_est, p_est = (np.asarray(a, float) for a in traj)
+    Raises:
+        ValueError: no overlap of the time ranges (after the offset), an offset that is
+            neither a finite number nor ``"estimate"``, or one that cannot be estimated.
+    """
+    t_est, p_est, q_est = _est_arrays(traj)
     kind = align or "se3"
     notes: list[str] = []
-    t_ref, p_ref, cp = _ref_arrays(ref, notes)
+    t_ref, p_ref, cp, q_ref = _ref_arrays(ref, notes)
+    offset = None
+    if time_offset_s is not None:
+        offset = _resolve_offset(time_offset_s, (t_est, p_est, q_est), (t_ref, p_ref, q_ref),
+                                 max_offset_s, time_offset_method)
+        t_ref = t_ref + offset.offset_s
+        if cp is not None:
+            cp = replace(cp, t=np.asarray(cp.t, float) + offset.offset_s)
+    try:
+        ev = _score(t_est, p_est, t_ref, p_ref, cp, kind, rpe_delta_m, rpe_delta_s,
+                    checkpoint_align, notes)
+    except ValueError as e:
+        if offset is None or "do not overlap" not in str(e):
+            raise
+        raise ValueError(f"{e}; the reference's times include the time offset "
+                         f"{offset.offset_s:+.4f} s") from None
+    ev.time_offset = offset
+    return ev
+
+
+def _resolve_offset(value: float | str, est: tuple, ref: tuple, max_offset_s: float,
+                    method: str) -> TimeOffset:
+    if isinstance(value, str):
+        if value != "estimate":
+            raise ValueError(f"evaluate: time_offset_s must be a number of seconds or "
+                             f"'estimate', got {value!r}")
+        return _estimate_offset(est, ref, max_offset_s=max_offset_s, method=method,
+                                span_s=0.1, grid_s=None)
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"evaluate: time_offset_s must be a number of seconds or "
+                         f"'estimate', got {value!r}")
+    if not math.isfinite(float(value)):
+        raise ValueError(f"evaluate: time_offset_s must be finite, got {value!r}")
+    return TimeOffset(offset_s=float(value))
+
+
+def _score(t_est: np.ndarray, p_est: np.ndarray, t_ref: np.ndarray, p_ref: np.ndarray, cp: Any,
+           kind: str, rpe_delta_m: float, rpe_delta_s: float, checkpoint_align: str,
+           notes: list) -> Evaluation:
+    """:func:`evaluate` once both sides are on one clock."""
     if len(t_ref) == 0:
         if cp is None or len(cp) == 0:
             raise ValueError("evaluate: the reference has no positions")
