@@ -386,7 +386,7 @@ def _offset_from(pe: tuple, pr: tuple, dt: float, max_offset_s: float
     if i == 0 or i == len(r) - 1 or not (np.isfinite(r[i - 1]) and np.isfinite(r[i + 1])):
         raise ValueError(f"the best match (r {r[i]:.3f}) lies at the edge of the search, at "
                          f"{tau(i):+.3f} s: the offset may be larger than ±{max_offset_s:g} s "
-                         f"(raise max_offset_s, or give time_offset_s)")
+                         f"(raise max_offset_s / --max-time-offset, or give the offset)")
     a, b, cc = r[i - 1], r[i], r[i + 1]
     den = a - 2 * b + cc
     d = float(np.clip(0.5 * (a - cc) / den, -0.5, 0.5)) if den < 0 else 0.0
@@ -459,15 +459,15 @@ def _estimate_offset(est: tuple, ref: tuple, *, max_offset_s: float, method: str
                         f"{MIN_PEAK_CORRELATION}") for k, v in found.items())
         raise ValueError(f"time offset: no distinct match of the estimate's and the "
                          f"reference's motion within ±{max_offset_s:g} s ({why}); give "
-                         f"time_offset_s as a number")
+                         f"the offset as a number (time_offset_s / --time-offset S)")
 
     best = max(ok, key=lambda k: ok[k][1])
     off, peak, nxt, nxt_t = ok[best]
     if math.isfinite(nxt) and peak - nxt < MIN_PEAK_MARGIN:
         warnings.warn(f"time offset: the correlation peak is not distinct ({best}: r "
                       f"{peak:.3f} at {off:+.3f} s, {nxt:.3f} at {nxt_t:+.3f} s); the offset "
-                      f"may be off by a step of a periodic motion: check it, or give "
-                      f"time_offset_s", EvaluationWarning, stacklevel=3)
+                      f"may be off by a step of a periodic motion: check it, or give it as a "
+                      f"number", EvaluationWarning, stacklevel=3)
     return TimeOffset(offset_s=off, method=best, peak_correlation=peak,
                       next_peak_correlation=nxt, next_peak_offset_s=nxt_t,
                       max_offset_s=float(max_offset_s), grid_s=dt,

@@ -3,14 +3,30 @@
 from __future__ import annotations
 
 import argparse
+import math
 import warnings
 from pathlib import Path
 
 from ._common import check_plot, positive
 
 
+def time_offset(text: str) -> float | str:
+    """argparse type of ``--time-offset``: a finite number of seconds or ``estimate``."""
+    if text.strip().lower() == "estimate":
+        return "estimate"
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a number of seconds or 'estimate', got "
+                                         f"{text!r}")
+    return v
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..evaluation import ALIGNMENTS
+    from ..evaluation import ALIGNMENTS, OFFSET_METHODS
+    from ..io import formats
 
     p = sub.add_parser("eval", help="score an estimated trajectory against a reference")
     p.add_argument("estimate", help="estimated trajectory (TUM file)")
@@ -18,6 +34,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "truth (positions or checkpoints)")
     p.add_argument("--align", default="se3", choices=ALIGNMENTS,
                    help="alignment of the estimate to the reference (default: se3)")
+    p.add_argument("--format", choices=sorted(formats()), metavar="NAME",
+                   help="read REFERENCE as this format instead of detecting it from the "
+                        "content: " + ", ".join(sorted(formats())))
+    p.add_argument("--time-offset", type=time_offset, metavar="S|estimate",
+                   help="seconds added to the reference's times to put them on the "
+                        "estimate's clock (a reference reading 9.63 s when the estimate reads "
+                        "10.00 s needs 0.37), or 'estimate' to find it by correlating the "
+                        "speed / rotation-rate profiles (default: one shared clock)")
+    p.add_argument("--max-time-offset", type=positive, default=5.0, metavar="S",
+                   help="with --time-offset estimate: search within ±S seconds (default 5)")
+    p.add_argument("--time-offset-method", choices=OFFSET_METHODS, default="auto",
+                   help="with --time-offset estimate: the profile to correlate (default auto: "
+                        "the one with the highest peak correlation)")
     p.add_argument("--rpe-m", type=positive, default=1.0, help="RPE distance in m (default 1)")
     p.add_argument("--rpe-s", type=positive, default=1.0, help="RPE time in s (default 1)")
     p.add_argument("--plot", metavar="PNG", help="top view / height / error over time")
@@ -58,6 +87,19 @@ def _require_trajectory(path: str) -> None:
                          f"e.g. from 'strapdown track {p.name} -o estimate.tum'")
 
 
+def _offset_rows(off) -> list[tuple]:
+    """Report rows of the time offset used (none when the clocks were taken as one)."""
+    if off is None:
+        return []
+    rows = [("time offset used (added to the reference's times)", off.offset_s, "s")]
+    if off.method != "given":
+        rows += [("time offset method", off.method.replace("_", " "), ""),
+                 ("time offset search window", off.max_offset_s, "± s"),
+                 ("peak correlation", off.peak_correlation, ""),
+                 ("next best correlation", off.next_peak_correlation, "")]
+    return rows
+
+
 def _eval(args: argparse.Namespace, rep) -> int:
     import numpy as np
 
@@ -70,7 +112,7 @@ def _eval(args: argparse.Namespace, rep) -> int:
     if args.plot:
         check_plot(args.plot)
     _require_trajectory(args.estimate)
-    t, pos, _ = read_tum(args.estimate)
+    t, pos, quat = read_tum(args.estimate)
     bad = ~np.isfinite(pos).all(axis=1)
     if bad.all():
         raise ValueError(f"{args.estimate}: no pose with finite positions")
@@ -78,16 +120,19 @@ def _eval(args: argparse.Namespace, rep) -> int:
         warnings.warn(f"{args.estimate}: {int(bad.sum())} poses with NaN/Inf positions (first "
                       f"at sample {int(np.argmax(bad))}) left out of the scoring", RepairWarning,
                       stacklevel=2)
-        t, pos = t[~bad], pos[~bad]
-    ref = sd.load(args.reference)
+        t, pos, quat = t[~bad], pos[~bad], quat[~bad]
+    ref = sd.load(args.reference, format=args.format)
     tr = ref.truth
     if tr is None or (tr.pos is None and tr.checkpoints is None):
         raise ValueError(f"{args.reference}: no reference positions in this file (expected "
                          f"a trajectory, or a recording with ground-truth positions or "
                          f"checkpoints)")
     target = ref
-    ev = sd.evaluate((t, pos), target, align=args.align, rpe_delta_m=args.rpe_m,
-                     rpe_delta_s=args.rpe_s)
+    # the orientations only serve --time-offset estimate (rotation-rate profile)
+    ev = sd.evaluate((t, pos, quat), target, align=args.align, rpe_delta_m=args.rpe_m,
+                     rpe_delta_s=args.rpe_s, time_offset_s=args.time_offset,
+                     max_offset_s=args.max_time_offset,
+                     time_offset_method=args.time_offset_method)
     print(f"{args.estimate} against {args.reference} ({len(ev.t)} times associated)")
     print(ev.summary())
     if rep is not None:
@@ -99,7 +144,10 @@ def _eval(args: argparse.Namespace, rep) -> int:
         rep.section("Reference").values(recording_rows(ref, args.reference))
         rep.section("Settings").values(
             [("--align", args.align, ""), ("--rpe-m", args.rpe_m, "m"),
-             ("--rpe-s", args.rpe_s, "s"), ("times associated", len(ev.t), "")])
+             ("--rpe-s", args.rpe_s, "s"), ("--format", args.format or "detected", ""),
+             ("--time-offset", "none" if args.time_offset is None else args.time_offset,
+              "" if args.time_offset in (None, "estimate") else "s"),
+             *_offset_rows(ev.time_offset), ("times associated", len(ev.t), "")])
         evaluation_section(rep, ev, "Metrics")
     if args.plot or rep is not None:
         a = ev.alignment.apply(pos)
