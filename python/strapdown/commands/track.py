@@ -33,7 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "integration), scored against the file's own reference")
     p.add_argument("files", nargs="+", metavar="FILE",
                    help="recording (any format strapdown.load reads), or a folder: every file "
-                   "in it a reader recognises, by name. Several: one summary table")
+                   "in it a reader recognises (with --format: every file), by name. Several: "
+                   "one summary table")
     p.add_argument("--mode", default="foot", choices=MODES, help="navigation mode "
                    "(default: foot)")
     p.add_argument("--detector", choices=("adaptive", "shoe"), default=None,
