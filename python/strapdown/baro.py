@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
+from ._rate import lowpass, step_spread
 
 __all__ = ["BaroWarning", "FloorResult", "detect_floors", "floor_height_from_data",
            "pressure_onto", "pressure_to_height"]
@@ -175,8 +176,10 @@ def detect_floors(t, height, *, floor_height: float | None = None, smooth_hz: fl
         raise ValueError("height has fewer than two finite samples")
     if not fin.all():
         notes.append(f"{int((~fin).sum())} missing height samples interpolated")
-    fs = 1.0 / float(np.median(np.diff(t)))
-    hs = np.asarray(_core.pdr_lowpass(_fill(t, h), fs, smooth_hz))
+    spread = step_spread(t)
+    if not spread.regular:
+        notes.append(f"{spread.describe()}: height smoothed on a uniform grid and read back")
+    hs = lowpass(t, _fill(t, h), smooth_hz, spread)
     hs = hs - hs[0]
     rate = np.gradient(hs, t)
     if floor_height is not None:

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from ._rate import in_gap, nearest_index, on_grid, step_spread, uniform_grid
 from .recording import Recording
 from .rotations import euler_to_quat, quat_rotate
 from .trajectory import FLAG_NO_REST, FLAG_UNAIDED, Trajectory
@@ -385,6 +386,26 @@ def _statistic(acc, gyr, dt_med, det: DetectorSettings, g: float) -> np.ndarray:
                                 det.core_params(g))
 
 
+def _zv_flags(t, acc, gyr, dt_med, det: DetectorSettings, g: float):
+    """Trimmed detector flags (N,) bool and the SHOE statistic (N,). The detector's window
+    and durations count samples at ``dt_med``; where the local rate strays more than
+    :data:`strapdown._rate.RATE_TOL` from it, both are computed on a uniform grid and read
+    back at the nearest grid point."""
+    spread = step_spread(t)
+    if not spread.regular:
+        tg = uniform_grid(t, spread)
+        gap = in_gap(t, tg, spread)
+        acc, gyr = on_grid(t, tg, acc), on_grid(t, tg, gyr)
+        acc[gap] = np.nan  # never still on data that is not there
+        gyr[gap] = np.nan
+        back = nearest_index(tg, t)
+        zv, stat = _zv_flags(tg, acc, gyr, float(tg[1] - tg[0]), det, g)
+        return zv[back], stat[back]
+    stat = np.asarray(_statistic(acc, gyr, dt_med, det, g))
+    zv = _core.zv_detect(stat, dt_med, det.core_params(g), det.method == "adaptive")
+    return _trim_runs(np.asarray(zv, bool), det.trim_s, dt_med), stat
+
+
 def detect_zero_velocity(rec: Recording, settings: DetectorSettings | None = None, *,
                          g: float = G0) -> tuple[np.ndarray, np.ndarray]:
     """Zero-velocity flags (N,) bool and the SHOE statistic (N,) for a recording.
@@ -394,12 +415,9 @@ def detect_zero_velocity(rec: Recording, settings: DetectorSettings | None = Non
     det = settings or DetectorSettings()
     if det.method not in ("adaptive", "shoe"):
         raise ValueError(f"detector method {det.method!r}: expected 'adaptive' or 'shoe'")
-    _, dt, gyr, acc, _, _ = _clean_inputs(rec)
-    dt_med = _median_dt(dt)
-    stat = _statistic(acc, gyr, dt_med, det, g)
-    zv = _core.zv_detect(stat, dt_med, det.core_params(g), det.method == "adaptive")
-    zv = _trim_runs(np.asarray(zv, bool), det.trim_s, dt_med)
-    return _drop_extra_stances(zv, stat, np.asarray(rec.t, np.float64), det), stat
+    t, dt, gyr, acc, _, _ = _clean_inputs(rec)
+    zv, stat = _zv_flags(t, acc, gyr, _median_dt(dt), det, g)
+    return _drop_extra_stances(zv, stat, t, det), stat
 
 
 def _drop_extra_stances(zv: np.ndarray, stat: np.ndarray, t: np.ndarray,
@@ -525,12 +543,9 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
         raise ValueError(f"{src}: no finite inertial sample")
     quiet = fin & (gyr_norm <= np.quantile(gyr_norm[fin], 0.1))
     g_det = float(np.median(acc_norm[quiet])) if s.g is None else s.g
-    stat = _statistic(acc, gyr, dt_med, det, g_det)
+    zv_det, stat = _zv_flags(t, acc, gyr, dt_med, det, g_det)
     if s.zero_velocity is None:
-        zv = _trim_runs(np.asarray(_core.zv_detect(stat, dt_med, det.core_params(g_det),
-                                                   det.method == "adaptive"), bool),
-                        det.trim_s, dt_med)
-        zv = _drop_extra_stances(zv, stat, t, det)
+        zv = _drop_extra_stances(zv_det, stat, t, det)
     else:
         zv = np.asarray(s.zero_velocity)
         if zv.shape != (len(t),) or zv.dtype.kind not in "bui":

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core, geomag
+from .._rate import StepSpread, in_gap, nearest_index, on_grid, step_spread, uniform_grid
 from ..orientation import estimate_orientation
 from ..recording import Recording
 from ..rotations import quat_rotate
@@ -60,7 +61,10 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
     st = _start_from(rec, start)
     src = rec.source or "recording"
     t = np.ascontiguousarray(rec.t, dtype=np.float64)
-    fs = 1.0 / float(np.median(np.diff(t)))
+    spread = step_spread(t)
+    if not spread.regular:
+        return _regridded(rec, spread, st, s, declination_deg, date, orientation)
+    fs = 1.0 / spread.median_s
     gyr = np.asarray(rec.gyr, dtype=np.float64)
     acc = np.asarray(rec.acc, dtype=np.float64)
     if rec.valid is not None and not np.all(rec.valid):
@@ -227,6 +231,37 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
         floor_height=fh, floor_changes=changes, notes=notes, quat_wxyz=q,
         mag_trusted=mag_trusted, mag_drift_deg_s=-math.degrees(mag_drift),
         hde_drift_deg_s=math.degrees(hde_drift))
+
+
+def _regridded(rec: Recording, spread: StepSpread, st: Start, s: PdrSettings,
+               declination_deg: float | None, date, orientation) -> HandheldResult:
+    """:func:`track_handheld` of a recording whose sample period varies more than its
+    fixed-rate filters and windows tolerate: run on a uniform grid, read back at ``rec.t``."""
+    t = np.asarray(rec.t, dtype=np.float64)
+    tg = uniform_grid(t, spread)
+    valid = ~in_gap(t, tg, spread)  # grid points in a gap are not data: flagged, as NaN is
+    if rec.valid is not None:
+        valid &= np.asarray(rec.valid, bool)[nearest_index(t, tg)]
+    q = on_grid(t, tg, orientation)
+    if q is not None:
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    grid = Recording(t=tg, gyr=on_grid(t, tg, rec.gyr), acc=on_grid(t, tg, rec.acc),
+                     mag=on_grid(t, tg, rec.mag), pressure=on_grid(t, tg, rec.pressure),
+                     sensor=rec.sensor, source=rec.source, valid=valid, meta=rec.meta)
+    when = date if date is not None else _record_date(rec)
+    r = track_handheld(grid, st, settings=s, declination_deg=declination_deg, date=when,
+                       orientation=q)
+    idx = nearest_index(t, r.steps_t)  # each step at the recording's sample nearest to it
+    back = nearest_index(tg, t)
+    quat = on_grid(tg, t, r.quat_wxyz)
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    note = (f"{rec.source or 'recording'}: {spread.describe()}: tracked on a uniform "
+            f"{1 / (tg[1] - tg[0]):.4g} Hz grid and read back at the recording's samples")
+    return dataclasses.replace(
+        r, t=t, pos=on_grid(tg, t, r.pos), floor=r.floor[back],
+        heading=_wrap(np.interp(t, tg, np.unwrap(r.heading))),
+        height=np.interp(t, tg, r.height), steps_index=idx, steps_t=t[idx], quat_wxyz=quat,
+        notes=[note, *r.notes])
 
 
 def handheld_trajectory(rec: Recording, start: Start | dict | None = None, *,
