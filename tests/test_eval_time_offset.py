@@ -10,6 +10,7 @@ import pytest
 
 import strapdown as sd
 from strapdown import evaluation as E
+from strapdown import timesync as T
 from strapdown.simulate import Motion, simulate_rig
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
@@ -42,7 +43,7 @@ def test_masked_correlation_is_pearson_at_each_lag():
     rng = np.random.default_rng(3)
     x, y = rng.standard_normal(300), rng.standard_normal(200)
     mx, my = rng.random(300) > 0.2, rng.random(200) > 0.2
-    r = E._masked_ncc(x, mx, y, my, -20, 40, 10)
+    r = T._masked_ncc(x, mx, y, my, -20, 40, 10)
     for k in (-20, -3, 0, 17, 40):
         j = np.arange(200)
         ok = (j + k >= 0) & (j + k < 300)
@@ -95,7 +96,7 @@ def test_rotation_rate_profile_of_a_tracked_walk(rig, shift):
     assert off.method == "rotation_rate"
     assert off.offset_s == pytest.approx(shift, abs=0.005)
     assert off.peak_correlation > 0.9 and off.next_peak_correlation < 0.5
-    assert off.candidates["speed"][1] < E.MIN_PEAK_CORRELATION
+    assert off.candidates["speed"][1] < T.MIN_PEAK_CORRELATION
     with pytest.raises(ValueError, match="speed: best correlation .* below 0.5"):
         E.estimate_time_offset(traj, ref, method="speed")
 
@@ -162,7 +163,7 @@ def test_a_periodic_motion_warns_that_the_peak_is_not_distinct():
     pos = np.column_stack([np.cos(phase), np.sin(phase), 0 * t])
     with pytest.warns(E.EvaluationWarning, match="not distinct"):
         off = E.estimate_time_offset((t, pos), (t[500:3000] - 0.2, pos[500:3000]))
-    assert off.peak_correlation - off.next_peak_correlation < E.MIN_PEAK_MARGIN
+    assert off.peak_correlation - off.next_peak_correlation < T.MIN_PEAK_MARGIN
 
 
 def test_checkpoints_move_with_the_offset(rig):
