@@ -2,7 +2,7 @@
 when it strays: the fixed-rate filters (PDR low-pass, barometer smoothing, foot detector
 windows) count samples, so they are only right where the local rate is the median rate.
 
-Measured on the shared recordings (gaps of more than :data:`GAP_STEPS` median steps left out):
+Measured on the shared recordings (gaps left out, see :data:`GAP_STEPS`):
 the largest 1-s local rate error is 3.6 % (IPIN phone logs, dropped samples), 1.8 % (x-io
 NGIMU), 0.8 % (Microsoft traces) and ≤ 0.1 % (PyShoe, foot_gx5, x-IMU); :data:`RATE_TOL` sits
 well above all of them.
@@ -16,7 +16,8 @@ import numpy as np
 
 from . import _core
 
-#: A step longer than this many median steps is a gap (missing data), not jitter.
+#: A step longer than this many 90th-percentile steps is a gap (missing data), not jitter or
+#: a slower stretch of the clock.
 GAP_STEPS = 3.0
 #: Window, s, over which the local sample rate is compared with the median rate (about a
 #: step of a walk, and longer than the periods the filters pass).
@@ -31,7 +32,7 @@ class StepSpread:
     """The sample steps of a time base ``t`` s: ``median_s``, ``mean_s`` (gaps left out),
     ``p1_s``/``p99_s`` percentiles, ``rate_error`` the largest relative deviation of the mean
     step over any :data:`RATE_WINDOW_S` window from the median step, ``n_gaps`` steps longer
-    than :data:`GAP_STEPS` median steps."""
+    than ``gap_s`` (:data:`GAP_STEPS` 90th-percentile steps)."""
 
     median_s: float
     mean_s: float
@@ -39,6 +40,7 @@ class StepSpread:
     p99_s: float
     rate_error: float
     n_gaps: int
+    gap_s: float
 
     @property
     def regular(self) -> bool:
@@ -56,7 +58,8 @@ def step_spread(t) -> StepSpread:
     """:class:`StepSpread` of increasing times ``t`` (N,) s, N ≥ 2."""
     dt = np.diff(np.asarray(t, dtype=np.float64))
     med = float(np.median(dt))
-    gap = dt > GAP_STEPS * med
+    gap_s = GAP_STEPS * float(np.percentile(dt, 90))
+    gap = dt > gap_s
     d = dt[~gap]
     w = max(int(round(RATE_WINDOW_S / med)), 2)
     k = len(d) // w
@@ -66,7 +69,7 @@ def step_spread(t) -> StepSpread:
         local = np.array([d.mean()])
     err = float(np.max(np.abs(local / med - 1.0)))
     return StepSpread(med, float(d.mean()), float(np.percentile(d, 1)),
-                      float(np.percentile(d, 99)), err, int(gap.sum()))
+                      float(np.percentile(d, 99)), err, int(gap.sum()), gap_s)
 
 
 def uniform_grid(t, spread: StepSpread) -> np.ndarray:
@@ -104,8 +107,7 @@ def nearest_index(ts: np.ndarray, x) -> np.ndarray:
 
 def on_grid(t: np.ndarray, tg: np.ndarray, a):
     """``a`` (N,) or (N, K) sampled at ``t``, linearly interpolated at ``tg``; None stays
-    None. Grid points inside a gap of ``t`` (farther than 1.5 median steps from any sample) are
-    not data: use :func:`in_gap` to flag them."""
+    None. Grid points inside a gap of ``t`` are not data: use :func:`in_gap` to flag them."""
     if a is None:
         return None
     a = np.asarray(a, dtype=np.float64)
@@ -115,6 +117,6 @@ def on_grid(t: np.ndarray, tg: np.ndarray, a):
 
 
 def in_gap(t: np.ndarray, tg: np.ndarray, spread: StepSpread) -> np.ndarray:
-    """(len(tg),) True where a grid point is farther than half :data:`GAP_STEPS` median steps
+    """(len(tg),) True where a grid point is farther than half a gap step (``spread.gap_s``)
     from every sample of ``t``."""
-    return np.abs(t[nearest_index(t, tg)] - tg) > 0.5 * GAP_STEPS * spread.median_s
+    return np.abs(t[nearest_index(t, tg)] - tg) > 0.5 * spread.gap_s
