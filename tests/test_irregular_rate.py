@@ -58,7 +58,8 @@ def _quiet(f, *a, **kw):
                                   "xio_gait/ngimu/short_walk.csv",
                                   "ms_indoor/F1/5dd9e7aac5b77e0006b1732b.txt"])
 def test_the_shared_recordings_are_within_the_tolerance(path):
-    # the most irregular of their kind (measured: 3.6 %, 1.8 %, 0.8 % at most over 1 s)
+    # the most irregular of their kind (measured: 3.6 %, 1.8 %, 0.8 % at most over 1 s;
+    # ngimu/long_walk 2.0 %)
     rec = _quiet(sd.load, DATA / path)
     sp = _rate.step_spread(rec.t)
     assert sp.regular and sp.rate_error < 0.5 * _rate.RATE_TOL, sp.describe()

@@ -3,9 +3,10 @@ when it strays: the fixed-rate filters (PDR low-pass, barometer smoothing, foot 
 windows) count samples, so they are only right where the local rate is the median rate.
 
 Measured on the shared recordings (gaps left out, see :data:`GAP_STEPS`):
-the largest 1-s local rate error is 3.6 % (IPIN phone logs, dropped samples), 1.8 % (x-io
-NGIMU), 0.8 % (Microsoft traces) and ≤ 0.1 % (PyShoe, foot_gx5, x-IMU); :data:`RATE_TOL` sits
-well above all of them.
+the largest 1-s local rate error is 3.6 % (IPIN phone logs, dropped samples), 2.0 % (x-io
+NGIMU, dropped samples), 0.8 % (Microsoft traces) and ≤ 0.1 % (PyShoe, foot_gx5, x-IMU);
+:data:`RATE_TOL` sits well above all of them. Jitter about a steady rate (±30 % per step) stays
+well inside it: the filters' errors come from the local mean rate, not single steps.
 """
 
 from __future__ import annotations
