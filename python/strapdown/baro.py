@@ -164,7 +164,9 @@ def detect_floors(t, height, *, floor_height: float | None = None, smooth_hz: fl
     when given, else :func:`floor_height_from_data`, else :data:`DEFAULT_FLOOR_HEIGHT_M`. A floor
     changes when the height is ``switch_frac`` floor heights from the current floor's level,
     which follows the height while it is still (``|dh/dt| < still_rate`` m/s, time constant
-    ``drift_tau_s``) so weather drift is not taken for a floor change.
+    ``drift_tau_s``) so weather drift is not taken for a floor change. Where the local
+    sample rate strays more than :data:`strapdown._rate.RATE_TOL` from the median rate, the
+    smoothing runs on a uniform grid and is read back at ``t`` (a note says so).
     """
     t = np.ascontiguousarray(t, dtype=np.float64)
     h = np.ascontiguousarray(height, dtype=np.float64)

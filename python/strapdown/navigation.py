@@ -410,7 +410,9 @@ def detect_zero_velocity(rec: Recording, settings: DetectorSettings | None = Non
                          g: float = G0) -> tuple[np.ndarray, np.ndarray]:
     """Zero-velocity flags (N,) bool and the SHOE statistic (N,) for a recording.
 
-    ``g`` m/s² is used unless ``settings.g`` is set. Unusable samples are never still.
+    ``g`` m/s² is used unless ``settings.g`` is set. Unusable samples are never still. Where
+    the local sample rate strays more than :data:`strapdown._rate.RATE_TOL` from the median,
+    the detector runs on a uniform grid and is read back at the samples.
     """
     det = settings or DetectorSettings()
     if det.method not in ("adaptive", "shoe"):

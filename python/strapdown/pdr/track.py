@@ -47,6 +47,11 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
     Returns:
         :class:`HandheldResult` on the recording's samples (positions before the start time
         are the start).
+
+    The filters and windows count samples at the median rate; where the local rate strays
+    more than :data:`strapdown._rate.RATE_TOL` from it (a phone changing rate, uneven
+    steps), the walk is tracked on a uniform grid and read back at the samples (a note says
+    so).
     """
     _check(rec)
     if settings is not None and not isinstance(settings, PdrSettings):
