@@ -80,6 +80,24 @@ def companion_triad(x, like: np.ndarray, name: str,
     return a, np.all(np.isfinite(a), axis=1)
 
 
+def with_companion(x, like: np.ndarray, keep: np.ndarray, name: str, like_name: str,
+                   what: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`companion_triad`, then ``keep`` (the calibrated sensor's usable rows) narrowed to
+    the rows where the companion is finite too, with a :class:`CalibrationWarning` naming how
+    many were dropped (``what``: what is lost there, e.g. "rest cannot be checked there");
+    fewer than 10 rows left raise :class:`CalibrationError`."""
+    a, fin = companion_triad(x, like, name, like_name)
+    if not fin[keep].all():
+        bad = np.flatnonzero(~fin & keep)
+        warnings.warn(f"{name}: dropped {len(bad)} samples that are not finite (first at "
+                      f"sample {bad[0]}): {what}", CalibrationWarning, stacklevel=3)
+    keep = keep & fin
+    if keep.sum() < 10:
+        raise CalibrationError(f"{like_name}: {keep.sum()} samples of {len(like)} have finite "
+                               f"{like_name} and {name}, need at least 10")
+    return a, keep
+
+
 def _floats(x, name: str, expected: str) -> np.ndarray:
     try:
         return np.asarray(x, dtype=np.float64)

@@ -17,10 +17,10 @@ from ._common import (
     CalibrationWarning,
     bridge,
     clean_triad,
-    companion_triad,
     gravity_at,
     rate_of,
     static_intervals,
+    with_companion,
 )
 
 FACES = ("+x", "-x", "+y", "-y", "+z", "-z")
@@ -110,16 +110,7 @@ def calibrate_accelerometer(acc, t=None, *, method: str = "multi-position",
     a, keep = clean_triad(acc, "acc", min_samples=10, unit="m/s^2")
     w = None
     if gyr is not None:
-        w, fin = companion_triad(gyr, a, "gyr", "acc")
-        if not fin[keep].all():
-            bad = np.flatnonzero(~fin & keep)
-            warnings.warn(f"gyr: dropped {len(bad)} samples whose rate is not finite (first at "
-                          f"sample {bad[0]}): rest cannot be checked there", CalibrationWarning,
-                          stacklevel=2)
-        keep &= fin
-        if keep.sum() < 10:
-            raise CalibrationError(f"acc: {keep.sum()} samples of {len(a)} have finite acc "
-                                   "and gyr, need at least 10")
+        w, keep = with_companion(gyr, a, keep, "gyr", "acc", "rest cannot be checked there")
     fs = rate_of(t, len(a), rate)
     if g is None:
         g = gravity_at(latitude_deg, height_m) if latitude_deg is not None else G0

@@ -4,7 +4,6 @@ any recording."""
 from __future__ import annotations
 
 import numbers
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -13,11 +12,10 @@ from ._common import (
     ACC_REST_MAX,
     GYR_REST_MAX,
     CalibrationError,
-    CalibrationWarning,
     clean_triad,
-    companion_triad,
     rate_of,
     static_intervals,
+    with_companion,
 )
 
 
@@ -68,16 +66,7 @@ def calibrate_gyroscope(gyr, t=None, *, acc=None, rate: float | None = None,
     fs = rate_of(t, len(w), rate)
     other = None
     if acc is not None:
-        acc, good = companion_triad(acc, w, "acc", "gyr")
-        if not good[keep].all():
-            bad = np.flatnonzero(~good & keep)
-            warnings.warn(f"acc: dropped {len(bad)} samples that are not finite (first at "
-                          f"sample {bad[0]}): rest cannot be checked there", CalibrationWarning,
-                          stacklevel=2)
-        keep &= good
-        if keep.sum() < 10:
-            raise CalibrationError(f"gyr: {keep.sum()} samples of {len(w)} have finite gyr "
-                                   "and acc, need at least 10")
+        acc, keep = with_companion(acc, w, keep, "acc", "gyr", "rest cannot be checked there")
     _check_duration(keep, fs, min_rest_s)
     # Dropped rows reach the detector as NaN, so windows holding them are not rest; a copy of
     # a neighbour would be (a gap after a turn read as a rest at the turn's rate).

@@ -571,11 +571,7 @@ impl FootIns {
         lever: &Vec3,
     ) -> Option<FixResult> {
         let dims = dims.clamp(1, 3);
-        if !(sigma.is_finite()
-            && sigma > 0.0
-            && pos[..dims].iter().all(|x| x.is_finite())
-            && lever.iter().all(|x| x.is_finite()))
-        {
+        if !fix_usable(pos, sigma, dims, lever) {
             return None;
         }
         let mut res = FixResult::SKIPPED;
@@ -621,11 +617,7 @@ impl FootIns {
         lever: &Vec3,
     ) -> Option<(Vec3, [[f64; 3]; 3])> {
         let dims = dims.clamp(1, 3);
-        if !(sigma.is_finite()
-            && sigma > 0.0
-            && pos[..dims].iter().all(|x| x.is_finite())
-            && lever.iter().all(|x| x.is_finite()))
-        {
+        if !fix_usable(pos, sigma, dims, lever) {
             return None;
         }
         let pred = self.fix_point(lever);
@@ -842,6 +834,14 @@ fn inv_small(s: &[[f64; 3]; 3], m: usize) -> Option<[[f64; 3]; 3]> {
         _ => unreachable!("updates observe 1 to 3 components"),
     }
     Some(o)
+}
+
+/// A fix can be used: finite position on its observed axes, positive σ, finite lever.
+fn fix_usable(pos: &Vec3, sigma: f64, dims: usize, lever: &Vec3) -> bool {
+    sigma.is_finite()
+        && sigma > 0.0
+        && pos[..dims].iter().all(|x| x.is_finite())
+        && lever.iter().all(|x| x.is_finite())
 }
 
 /// Runs the filter over whole arrays: `dt[k]` the interval before sample `k` (`dt[0]` unused),
