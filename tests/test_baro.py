@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from _gait import walk_pressure
 from strapdown import baro
 
 
@@ -22,30 +23,6 @@ def test_height_rejects_non_hpa():
         baro.pressure_to_height([1000.0, 101325.0])
     with pytest.raises(ValueError, match="no finite"):
         baro.pressure_to_height([np.nan, np.nan])
-
-
-def walk_pressure(fs=10.0, floor_h=2.9, noise_hpa=0.03, drift_hpa_per_h=2.0, seed=1):
-    """Floors 0, -1, -2 (stairs of 12 s each), back to 0 by lift, with still stretches of
-    60 s, white noise and a steady weather drift. Returns t, pressure, true floor (None while
-    moving)."""
-    rng = np.random.default_rng(seed)
-    plan = [(60, 0, 0), (12, -1, None), (60, -1, -1), (12, -2, None), (60, -2, -2),
-            (20, 0, None), (60, 0, 0)]
-    t_list, h_list, fl = [], [], []
-    t0, h0 = 0.0, 0.0
-    for dur, target, label in plan:
-        n = int(dur * fs)
-        tt = t0 + np.arange(1, n + 1) / fs
-        hh = np.linspace(h0, target * floor_h, n + 1)[1:]
-        t_list.append(tt)
-        h_list.append(hh)
-        fl += [label] * n
-        t0, h0 = tt[-1], hh[-1]
-    t = np.concatenate(t_list)
-    h = np.concatenate(h_list)
-    p = 1000.0 * (1 - h / 44330.8) ** (1 / 0.190263)
-    p += drift_hpa_per_h * t / 3600.0 + rng.normal(0, noise_hpa, len(t))
-    return t, p, fl
 
 
 def test_floors_under_noise_and_weather_drift():

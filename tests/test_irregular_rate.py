@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 
 import strapdown as sd
-from _gait import square_walk
+from _gait import square_walk, synthetic_walk, walk_pressure
 from strapdown import _core, _rate, baro
 from strapdown import navigation as nv
 from strapdown.pdr import Start, track_handheld
 from strapdown.recording import Recording
 from strapdown.simulate import SensorModel, imu_model
-from test_pdr import synthetic_walk
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
@@ -82,8 +81,6 @@ def test_lowpass_on_alternating_steps_matches_the_uniform_rate_filter():
 
 
 def test_floors_from_a_barometer_whose_rate_changes(monkeypatch):
-    from test_baro import walk_pressure
-
     t, p, truth = walk_pressure(fs=100.0)
     idx = _switch(len(t), 5, 20, len(t) // 2)  # 20 Hz, then 5 Hz
     r = baro.detect_floors(t[idx], baro.pressure_to_height(p[idx]))

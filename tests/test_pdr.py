@@ -13,85 +13,12 @@ from scipy.signal import welch
 from scipy.spatial.transform import Rotation
 
 import strapdown as sd
+from _gait import synthetic_walk
 from strapdown import pdr
 from strapdown.pdr import PdrWarning, Start, track_handheld
 from strapdown.pdr.steps import _shaken, _tumbling
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-G = 9.80665
-
-
-def synthetic_walk(*, fs=100.0, f_step=1.8, legs=((20.0, 90.0),), phone_offset_deg=0.0,
-                   wave_s=0.0, stand_s=0.0, amp=2.0, pressure_height=None, seed=0,
-                   swing_rad_s=0.0):
-    """A phone held flat: ``wave_s`` s of waving, ``stand_s`` s still, then walking legs
-    ``(duration s, walking direction ° ccw from east)`` at ``f_step`` Hz. The phone's y axis
-    points at walking direction + ``phone_offset_deg`` (counter-clockwise positive);
-    ``swing_rad_s`` (without waving) rolls it about y with the gait at that peak rate.
-    Returns (Recording, number of true steps, walking direction per sample in rad)."""
-    rng = np.random.default_rng(seed)
-    walk_s = sum(d for d, _ in legs)
-    n = int((wave_s + stand_s + walk_s) * fs)
-    t = np.arange(n) / fs
-    walk_dir = np.zeros(n)
-    tw = t - wave_s - stand_s
-    edges = np.cumsum([0.0] + [d for d, _ in legs])
-    for (_d, ang), a in zip(legs, edges[:-1], strict=True):
-        walk_dir[tw >= a] = math.radians(ang)
-    walk_dir[tw < 0] = math.radians(legs[0][1])
-    # Smooth turns over 1 s so the gyroscope sees a finite rate.
-    k = int(fs)
-    walk_dir = np.convolve(np.pad(walk_dir, (k // 2, k - k // 2 - 1), mode="edge"),
-                           np.ones(k) / k, "valid")
-    yaw = walk_dir + math.radians(phone_offset_deg) - math.pi / 2
-    walking = tw >= 0
-    ph = 2 * math.pi * f_step * tw
-    a_up = np.where(walking, amp * np.cos(ph), 0.0)
-    a_fwd = np.where(walking, 0.8 * np.sin(ph), 0.0)
-    a_lat = np.where(walking, 0.3 * np.sin(ph / 2), 0.0)
-    acc_nav = np.column_stack([a_fwd * np.cos(walk_dir) - a_lat * np.sin(walk_dir),
-                               a_fwd * np.sin(walk_dir) + a_lat * np.cos(walk_dir),
-                               G + a_up])
-    rot = Rotation.from_euler("z", yaw[:, None])
-    gyr = np.column_stack([np.zeros(n), np.zeros(n), np.gradient(np.unwrap(yaw), t)])
-    wave = t < wave_s
-    if wave.any() or swing_rad_s:
-        # Waving tumbles the phone about all its axes; a swing (the hand rolling the phone with
-        # the gait while walking) turns it back and forth about its y axis only.
-        tt = t[wave] if wave.any() else t[walking]
-        if wave.any():
-            w_body = np.column_stack([5.0 * np.sin(2 * math.pi * 2.0 * tt),
-                                      4.0 * np.sin(2 * math.pi * 1.3 * tt + 1.0),
-                                      3.0 * np.sin(2 * math.pi * 0.7 * tt + 2.0)])
-        else:
-            w_body = np.column_stack([np.zeros(len(tt)),
-                                      swing_rad_s * np.cos(math.pi * f_step * (tt - tt[0])),
-                                      np.zeros(len(tt))])
-        steps_ = Rotation.from_rotvec(w_body / fs)
-        rw = [Rotation.identity()]
-        for r_ in steps_[:-1]:
-            rw.append(rw[-1] * r_)
-        rw = Rotation.concatenate(rw)
-        sel = wave if wave.any() else walking
-        rot = Rotation.concatenate([rot[np.flatnonzero(~sel & (t < t[sel][0]))],
-                                    rot[np.flatnonzero(sel)] * rw,
-                                    rot[np.flatnonzero(~sel & (t > t[sel][-1]))]])
-        if wave.any():
-            acc_nav[wave] += 4.0 * np.column_stack([np.sin(2 * math.pi * 1.1 * tt),
-                                                    np.cos(2 * math.pi * 1.7 * tt),
-                                                    np.sin(2 * math.pi * 2.0 * tt)])
-        gyr[sel] += w_body
-    acc = rot.inv().apply(acc_nav) + rng.normal(0, 0.05, (n, 3))
-    gyr = gyr + rng.normal(0, 0.005, (n, 3))
-    # A horizontal field of 20 µT to the north, 44 µT down (Europe).
-    mag = rot.inv().apply(np.tile([0.0, 20.0, -44.0], (n, 1)))
-    pressure = None
-    if pressure_height is not None:
-        h = pressure_height(t)
-        pressure = 1013.25 * (1 - h / 44330.8) ** (1 / 0.190263)
-    rec = sd.Recording(t=t, gyr=gyr, acc=acc, mag=mag, pressure=pressure, source="synthetic")
-    n_steps = int(walk_s * f_step)
-    return rec, n_steps, walk_dir
 
 
 def quiet(f, *a, **k):
