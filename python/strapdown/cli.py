@@ -10,6 +10,7 @@ import warnings
 
 from .commands import bench, calibrate, demo, orient, record, simulate, stream, track
 from .commands import eval as eval_cmd
+from .commands._common import os_message
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMANDS = (demo, calibrate, orient, track, eval_cmd, stream, record, simulate, bench)
@@ -30,14 +31,6 @@ def _format_warning(message, category, filename, lineno, line=None) -> str:
     return f"strapdown: {category.__name__}: {message}\n"
 
 
-def _os_message(exc: OSError) -> str:
-    # "[Errno 2] No such file or directory: 'x'" -> "x: No such file or directory"; our own
-    # OSErrors already name the file in their text.
-    msg = exc.strerror or str(exc)
-    name = exc.filename
-    return msg if name is None or str(name) in msg else f"{name}: {msg}"
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit status: 0 done, 1 refused (e.g. a calibration the
     data cannot support), 2 bad input or an unwritable output (one line on stderr), 3 an
@@ -48,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except OSError as exc:
-        print(f"{where}: error: {_os_message(exc)}", file=sys.stderr)
+        print(f"{where}: error: {os_message(exc)}", file=sys.stderr)
         return 2
     except ValueError as exc:
         # ReadError is a ValueError: the message already names the file and line.

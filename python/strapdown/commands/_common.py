@@ -1,5 +1,6 @@
-"""What the sub-commands share: reading a recording that must hold inertial readings, and
-checking output paths before the work (a typo in a folder should not cost a long run)."""
+"""What the sub-commands share: reading a recording that must hold inertial readings,
+checking output paths before the work (a typo in a folder should not cost a long run), and
+one-line messages for errors."""
 
 from __future__ import annotations
 
@@ -10,6 +11,15 @@ from pathlib import Path
 import numpy as np
 
 from ..recording import Recording
+
+
+def os_message(exc: OSError) -> str:
+    """A one-line message for an OSError that names the file once: ``"[Errno 2] No such file
+    or directory: 'x'"`` becomes ``"x: No such file or directory"``."""
+    # Our own OSErrors already name the file in their text.
+    msg = exc.strerror or str(exc)
+    name = exc.filename
+    return msg if name is None or str(name) in msg else f"{name}: {msg}"
 
 
 def add_format(p: argparse.ArgumentParser) -> None:

@@ -16,6 +16,7 @@ from ._common import (
     check_output,
     check_plot,
     load_inertial,
+    os_message,
     positive,
     progress,
     recording_files,
@@ -335,10 +336,8 @@ def _row(path: Path, rec, traj, ev) -> dict:
 
 
 def _one_line(exc: BaseException) -> str:
-    from ..cli import _os_message
-
     if isinstance(exc, OSError):
-        msg = _os_message(exc)
+        msg = os_message(exc)
     elif isinstance(exc, (ValueError, MemoryError)):
         msg = str(exc) or type(exc).__name__
     else:
