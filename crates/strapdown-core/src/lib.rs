@@ -9,6 +9,7 @@ pub mod allan;
 pub mod calib;
 pub mod euler;
 pub mod frames;
+pub mod metrics;
 pub mod nav;
 pub mod orientation;
 pub mod pdr;
