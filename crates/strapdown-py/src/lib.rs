@@ -9,6 +9,7 @@ mod arrays;
 mod calib;
 mod imu;
 mod mekf;
+mod metrics;
 mod module;
 mod nav;
 mod orientation;
@@ -26,5 +27,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     nav::register(m)?;
     pdr::register(m)?;
     stream::register(m)?;
+    metrics::register(m)?;
     Ok(())
 }
