@@ -163,3 +163,63 @@ def test_foot_detector_on_an_irregular_clock_matches_the_uniform_rate_flags(foot
         monkeypatch.setattr(_rate, "RATE_TOL", np.inf)
         old, _ = nv.detect_zero_velocity(sub)
         assert np.mean(old == ref) < 0.98  # the fixed-rate detector's windows are off
+
+
+@pytest.fixture(scope="module")
+def short_foot_walk():
+    # Low gyroscope noise so that a 1-s rest's median rate pins the bias to ~1e-4 rad/s.
+    model = imu_model("ideal", mag=None,
+                      gyr=SensorModel(noise_density=1e-4, bias=np.array([0.004, -0.003, 0.002])),
+                      acc=SensorModel(noise_density=2e-3, bias=np.array([0.02, -0.01, 0.03])))
+    return sd.simulate(square_walk(side_strides=2, sides=2), model, 500.0, seed=2)
+
+
+def _rest(rec: Recording) -> tuple[float, float, np.ndarray]:
+    """Start s, duration s (to the first sample after it) and the gyroscope bias rad/s that
+    sd.track(gyr_bias="rest") takes from the initial rest."""
+    tr = _quiet(sd.track, rec, mode="foot", gyr_bias="rest")
+    r = tr.meta["initial_rest"]
+    assert r is not None
+    return float(rec.t[r.start]), float(rec.t[r.stop] - rec.t[r.start]), tr.meta["gyr_bias"][0]
+
+
+def test_foot_initial_rest_on_a_clock_switching_500_to_100_hz(short_foot_walk):
+    rec = short_foot_walk
+    n = len(rec.t)
+    # 500 Hz for the first 0.6 s of the 2-s rest, then 100 Hz: the median step is 10 ms, so
+    # init_rest_s = 1 s counted in median steps would be 100 samples, 0.2 s.
+    sub = _sub(rec, _switch(n, 1, 5, 300))
+    assert sub.rate == pytest.approx(100.0)
+    t0_u, dur_u, bias_u = _rest(_sub(rec, np.arange(n)))
+    t0_s, dur_s, bias_s = _rest(sub)
+    assert dur_u == pytest.approx(1.0)  # init_rest_s: the 2.4-s first stance's half is longer
+    assert abs(t0_s - t0_u) <= 0.01 and abs(dur_s - dur_u) <= 0.01  # one 100-Hz step
+    # Median of ~340 against 500 samples of σ 2.2 mrad/s noise: ~2e-4 apart at most.
+    np.testing.assert_allclose(bias_s, bias_u, atol=4e-4)
+    np.testing.assert_allclose(bias_s, [0.004, -0.003, 0.002], atol=4e-4)
+
+
+def test_foot_start_in_motion_takes_the_tilt_from_the_first_tenth_of_a_second(short_foot_walk):
+    rec = short_foot_walk
+    # From mid-swing of the first stride (rest 2 s, stance 0.4 s, swing 0.6 s): no rest.
+    rec = _sub(rec, np.arange(int(2.6 * 500), len(rec.t)))
+    n = len(rec.t)
+    sub = _sub(rec, _switch(n, 1, 5, 150))  # 500 Hz for 0.3 s, then 100 Hz
+    with pytest.warns(nv.NavigationWarning, match="no rest at the start") as w:
+        sd.track(sub, mode="foot")
+    # 0.1 s at 500 Hz is 50 samples (the median step, 10 ms, would make it 10).
+    assert any("from the first 50 samples" in str(x.message) for x in w)
+
+
+def test_foot_fix_within_half_the_first_step_before_the_start_is_used(short_foot_walk):
+    rec = short_foot_walk
+    n = len(rec.t)
+    idx = _switch(n, 5, 1, 100)  # 100 Hz for 0.2 s, then 500 Hz: median step 2 ms
+    sub = _sub(rec, idx)
+    k = [0, len(idx) // 2, len(idx) - 1]
+    tf = sub.t[k] - np.array([0.004, 0.0, 0.0])  # within half of the first step (5 ms)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        tr = sd.track(sub, mode="foot", fixes=(tf, rec.truth.pos[idx[k]]))
+    assert not [x for x in w if "outside" in str(x.message)]
+    assert tr.meta["fixes"]["used"] == 2 and tr.meta["fixes"]["skipped_outside"] == 0

@@ -485,20 +485,39 @@ def _trim_runs(zv: np.ndarray, trim_s: float, dt: float) -> np.ndarray:
     return out
 
 
-def _initial_rest(acc, gyr, zv, dt_med, max_s) -> slice | None:
+def _samples_within(t: np.ndarray, start: int, seconds: float, stop: int | None = None) -> int:
+    """How many samples from ``start`` (up to ``stop``) lie in the first ``seconds`` s, each
+    judged at the middle of its interval to the next sample: ``round(seconds / dt)`` on a
+    uniform clock, and the right count where the rate changes."""
+    stop = len(t) if stop is None else stop
+    if stop <= start:
+        return 0
+    ends = np.r_[t[start + 1:stop + 1], 2 * t[-1] - t[-2]][: stop - start]
+    step = ends - t[start:stop]
+    # A hundredth of a step keeps exact multiples of the step off the boundary, so rounding
+    # in the time stamps cannot flip a sample in or out.
+    inside = 0.5 * (t[start:stop] + ends) - t[start] < seconds - 0.01 * step
+    out = np.flatnonzero(~inside)
+    return int(out[0]) if len(out) else stop - start
+
+
+def _initial_rest(t, acc, gyr, zv, max_s) -> slice | None:
     """The leading samples of the first zero-velocity run, capped at ``max_s`` seconds, if it
-    starts within the first 0.1 s (else the recording does not start at rest)."""
+    starts within the first 0.1 s (else the recording does not start at rest). Durations are
+    measured on ``t`` (s), so they hold on any clock."""
     idx = np.flatnonzero(zv)
-    if len(idx) == 0 or idx[0] * dt_med > 0.1:
+    if len(idx) == 0 or t[idx[0]] - t[0] > 0.1:
         return None
     start = idx[0]
     stop = start
     while stop < len(zv) and zv[stop]:
         stop += 1
+    run_s = (t[stop] if stop < len(t) else 2 * t[-1] - t[-2]) - t[start]
     # The end of a rest blends into the first step; the first half of it is still.
-    stop = min(start + max(1, (stop - start) // 2), start + max(1, int(round(max_s / dt_med))))
+    n = min(_samples_within(t, start, 0.5 * run_s, stop), _samples_within(t, start, max_s))
+    stop = start + max(1, n)
     ok = np.isfinite(acc[start:stop]).all(1) & np.isfinite(gyr[start:stop]).all(1)
-    if stop - start < max(3, int(0.05 / dt_med)) or not ok.any():
+    if stop - start < max(3, _samples_within(t, start, 0.05)) or not ok.any():
         return None
     return slice(start, stop)
 
@@ -555,10 +574,10 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
                              f"expected ({len(t)},) bool")
         zv = zv.astype(bool) & ~held
     flags_extra = np.zeros(len(t), np.uint8)
-    rest = _initial_rest(acc, gyr, zv, dt_med, s.init_rest_s)
+    rest = _initial_rest(t, acc, gyr, zv, s.init_rest_s)
     if rest is None:
-        n0 = max(1, int(round(0.1 / dt_med)))
-        first = fin.nonzero()[0][:n0]
+        finite = fin.nonzero()[0]
+        first = finite[finite < finite[0] + max(1, _samples_within(t, finite[0], 0.1))]
         acc0 = np.mean(acc[first], axis=0)
         bg0 = np.zeros(3)
         g = G0 if s.g is None else s.g
@@ -583,7 +602,7 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
     q0 = _tilt_quat(acc0)
     mag_ref = None
     if use_mag:
-        m_rest = mag[rest] if rest is not None else mag[: max(1, int(0.1 / dt_med))]
+        m_rest = mag[rest] if rest is not None else mag[: max(1, _samples_within(t, 0, 0.1))]
         m0 = np.nanmean(m_rest, axis=0)
         if np.all(np.isfinite(m0)):
             mag_ref = tuple(float(x) for x in m0)
@@ -632,7 +651,7 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
         out = _core.foot_ins(*args, params)
     fix_info: dict[str, Any] | None = None
     if s.fixes is not None:
-        out, fix_info = _fuse_fixes(out, args, params, t, dt_med, zv & ~held, s, src)
+        out, fix_info = _fuse_fixes(out, args, params, t, zv & ~held, s, src)
     flags = np.asarray(out["flags"], np.uint8) | flags_extra
     pos = out["pos"]
     if s.smooth:
@@ -769,8 +788,8 @@ def _fit_yaw(d_fix: np.ndarray, d_nav: np.ndarray) -> float:
     return float(math.atan2(cross, dot))
 
 
-def _fuse_fixes(out: dict, args: tuple, params: dict, t: np.ndarray, dt_med: float,
-                zv: np.ndarray, s: FootSettings, src: str) -> tuple[dict, dict[str, Any]]:
+def _fuse_fixes(out: dict, args: tuple, params: dict, t: np.ndarray, zv: np.ndarray,
+                s: FootSettings, src: str) -> tuple[dict, dict[str, Any]]:
     """The INS run again with ``s.fixes`` as position updates; ``out`` is the run without them
     (it anchors the fixes' frame). Returns the new run and ``meta["fixes"]``."""
     tf, pf, what = _fix_arrays(s.fixes)
@@ -786,8 +805,9 @@ def _fuse_fixes(out: dict, args: tuple, params: dict, t: np.ndarray, dt_med: flo
         warnings.warn(f"{src}: {what}: {int(bad.sum())} of {m} fixes have a NaN/Inf time or "
                       f"position (first: fix {int(np.flatnonzero(bad)[0])}); skipped",
                       NavigationWarning, stacklevel=4)
-    half = 0.5 * dt_med
-    outside = ~bad & ((tf < t[0] - half) | (tf > t[-1] + half))
+    # Half a sample's step beyond either end still belongs to the end sample (the local
+    # step there, whatever the clock does elsewhere).
+    outside = ~bad & ((tf < t[0] - 0.5 * (t[1] - t[0])) | (tf > t[-1] + 0.5 * (t[-1] - t[-2])))
     if outside.any():
         j = int(np.flatnonzero(outside)[0])
         warnings.warn(f"{src}: {what}: {int(outside.sum())} of {m} fixes lie outside the "
