@@ -49,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
 from .recording import Recording
 from .timesync import OFFSET_METHODS, TimeOffset, estimate_offset
 from .trajectory import Trajectory
@@ -87,70 +88,71 @@ def _rz(theta: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _rows(fn: str, name: str, a: Any, width: int = 3) -> np.ndarray:
+    """``a`` as a C-contiguous (N, width) float64 array with finite rows, or a ValueError
+    naming ``fn``, the argument and the first bad row."""
+    a = np.ascontiguousarray(a, dtype=float)
+    if a.ndim != 2 or a.shape[1] != width:
+        raise ValueError(f"{fn}: {name} must be an (N, {width}) array of positions (m), got "
+                         f"shape {a.shape}")
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"{fn}: {name} has {int(bad.sum())} non-finite rows, first row {i} "
+                         f"{a[i].tolist()}; drop or repair them before scoring")
+    return a
+
+
+def _pair(fn: str, est: Any, ref: Any, min_rows: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """``est`` and ``ref`` through :func:`_rows`, of one length of at least ``min_rows``."""
+    est, ref = _rows(fn, "est", est), _rows(fn, "ref", ref)
+    if len(est) != len(ref) or len(est) < min_rows:
+        raise ValueError(f"{fn}: need two (N, 3) arrays of the same N >= {min_rows}, got "
+                         f"{est.shape} and {ref.shape}")
+    return est, ref
+
+
+def _alignment(kind: str, fit: tuple) -> Alignment:
+    R, t, s = fit
+    return Alignment(kind, np.array(R), np.array(t), float(s))
+
+
 def umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool = False) -> Alignment:
-    """Umeyama (1991) least-squares ``ref ≈ s R est + t`` for (N, 3) point sets."""
-    est = np.asarray(est, float)
-    ref = np.asarray(ref, float)
-    if est.shape != ref.shape or est.ndim != 2 or len(est) < 3:
-        raise ValueError(f"umeyama: need two (N, 3) arrays with N >= 3, got {est.shape} and "
-                         f"{ref.shape}")
-    mu_e, mu_r = est.mean(0), ref.mean(0)
-    e, r = est - mu_e, ref - mu_r
-    cov = r.T @ e / len(est)
-    U, D, Vt = np.linalg.svd(cov)
-    S = np.eye(cov.shape[0])
-    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
-        S[-1, -1] = -1
-    R = U @ S @ Vt
-    var_e = np.mean(np.sum(e**2, axis=1))
-    s = float(np.trace(np.diag(D) @ S) / var_e) if with_scale else 1.0
-    t = mu_r - s * R @ mu_e
-    return Alignment("sim3" if with_scale else "se3", R, t, s)
+    """Umeyama (1991) least-squares ``ref ≈ s R est + t`` for (N, 3) point sets (m), N >= 3,
+    finite. Raises ValueError for other shapes, non-finite rows, or (``with_scale``) an
+    estimate whose points all coincide (no scale fits)."""
+    est, ref = _pair("umeyama", est, ref, min_rows=3)
+    al = _alignment("sim3" if with_scale else "se3",
+                    _core.metrics_umeyama(est, ref, bool(with_scale)))
+    if not math.isfinite(al.scale):
+        raise ValueError("umeyama: the estimate's points all coincide: no scale fits them")
+    return al
 
 
 def _yaw_fit(e_xy: np.ndarray, r_xy: np.ndarray) -> float:
-    """The angle θ minimising Σ |R(θ) e − r|² for 2-D point sets (already centred as wanted)."""
-    num = np.sum(e_xy[:, 0] * r_xy[:, 1] - e_xy[:, 1] * r_xy[:, 0])
-    den = np.sum(e_xy[:, 0] * r_xy[:, 0] + e_xy[:, 1] * r_xy[:, 1])
-    return math.atan2(num, den)
+    """The angle θ (rad) minimising Σ |R(θ) e − r|² for 2-D point sets (already centred as
+    wanted)."""
+    e = np.ascontiguousarray(np.asarray(e_xy, float)[:, :2])
+    r = np.ascontiguousarray(np.asarray(r_xy, float)[:, :2])
+    return float(_core.metrics_yaw_fit(e, r))
 
 
 def align(est: np.ndarray, ref: np.ndarray, kind: str = "se3", *,
           pyshoe_dist_m: float = 0.8) -> Alignment:
     """The alignment ``kind`` (one of :data:`ALIGNMENTS`) mapping ``est`` onto ``ref``, both
-    (N, 3) m at the same times (see the module docstring)."""
-    est = np.asarray(est, float)
-    ref = np.asarray(ref, float)
+    (N, 3) m at the same times, finite (see the module docstring). ``pyshoe_dist_m``: m, the
+    estimate's horizontal distance from its start where ``"pyshoe"`` matches the heading.
+    Raises ValueError for an unknown kind, other shapes or non-finite rows."""
     if kind not in ALIGNMENTS:
         raise ValueError(f"align: {kind!r} is not one of {ALIGNMENTS}")
+    if kind in ("se3", "sim3"):
+        return umeyama(est, ref, with_scale=kind == "sim3")
+    est, ref = _pair("align", est, ref)
     if kind == "none":
         return Alignment("none")
     if kind == "start":
         return Alignment("start", t=ref[0] - est[0])
-    if kind in ("se3", "sim3"):
-        return umeyama(est, ref, with_scale=kind == "sim3")
-    if kind == "start_yaw":
-        th = _yaw_fit(est[:, :2] - est[0, :2], ref[:, :2] - ref[0, :2])
-        R = _rz(th)
-        return Alignment(kind, R, ref[0] - R @ est[0])
-    if kind == "4dof":
-        mu_e, mu_r = est.mean(0), ref.mean(0)
-        th = _yaw_fit(est[:, :2] - mu_e[:2], ref[:, :2] - mu_r[:2])
-        R = _rz(th)
-        return Alignment(kind, R, mu_r - R @ mu_e)
-    # PyShoe: index chosen on the estimate's own distance from its start, with the authors'
-    # one-sample offset (d[i] is the distance of sample i + 1; they take sample i).
-    e = est - est[0]
-    r = ref - ref[0]
-    d = np.linalg.norm(e[1:, :2], axis=1)
-    hit = np.flatnonzero(d >= pyshoe_dist_m)
-    k = int(hit[0]) if len(hit) else min(300, len(e) - 1)
-    v1 = np.array([e[k, 0], e[k, 1], 0.0])
-    v2 = np.array([r[k, 0], r[k, 1], 0.0])
-    n1, n2 = np.linalg.norm(v1), np.linalg.norm(v2)
-    th = 0.0 if n1 == 0 or n2 == 0 else math.atan2(np.cross(v1, v2)[2], v1 @ v2)
-    R = _rz(th)
-    return Alignment(kind, R, ref[0] - R @ est[0])
+    return _alignment(kind, _core.metrics_align(est, ref, kind, float(pyshoe_dist_m)))
 
 
 def _est_arrays(traj: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -290,18 +292,19 @@ def estimate_time_offset(traj: Any, ref: Any, *, max_offset_s: float = 5.0,
     return to
 
 
-def _stats(err: np.ndarray) -> dict[str, float]:
-    return dict(rmse=float(np.sqrt(np.mean(err**2))), mean=float(np.mean(err)),
-                median=float(np.median(err)), max=float(np.max(err)))
+_STATS = ("rmse", "mean", "median", "max")
+
+
+def _named(stats: tuple, prefix: str = "") -> dict[str, float]:
+    return {prefix + k: float(v) for k, v in zip(_STATS, stats, strict=True)}
 
 
 def ate(est: np.ndarray, ref: np.ndarray) -> dict[str, float]:
-    """Absolute trajectory error statistics (m) of aligned (N, 3) positions: 3-D norms, plus
-    ``h_*`` for the horizontal part."""
-    d = np.asarray(est) - np.asarray(ref)
-    out = _stats(np.linalg.norm(d, axis=1))
-    out.update({f"h_{k}": v for k, v in _stats(np.linalg.norm(d[:, :2], axis=1)).items()})
-    return out
+    """Absolute trajectory error statistics (m) of aligned (N, 3) positions (N >= 1, finite):
+    3-D norms, plus ``h_*`` for the horizontal part."""
+    est, ref = _pair("ate", est, ref)
+    full, hor = _core.metrics_ate(est, ref)
+    return {**_named(full), **_named(hor, "h_")}
 
 
 def rpe(t: np.ndarray, est: np.ndarray, ref: np.ndarray, *, delta: float,
@@ -309,31 +312,39 @@ def rpe(t: np.ndarray, est: np.ndarray, ref: np.ndarray, *, delta: float,
     """Relative position error: for each sample ``i`` the pair ``(i, j)`` with ``j`` the first
     sample at least ``delta`` later (in s for ``unit="s"``, in m of reference path for
     ``unit="m"``); error ``|(est_j − est_i) − (ref_j − ref_i)|``, m. Frame-independent for a
-    translation and nearly so for a small rotation; computed on aligned positions."""
-    ref = np.asarray(ref)
-    est = np.asarray(est)
-    if unit == "s":
-        axis = np.asarray(t, float)
-    elif unit == "m":
-        axis = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))]
-    else:
+    translation and nearly so for a small rotation; computed on aligned positions.
+
+    ``t``: (N,) s, non-decreasing (used for ``unit="s"``); ``est``, ``ref``: (N, 3) m, finite.
+    With no pair ``delta`` apart every statistic is NaN and ``n`` is 0 (nothing to score, not
+    a failure). Raises ValueError for another unit, a non-finite ``delta``, times that go
+    back, other shapes or non-finite rows."""
+    if unit not in ("m", "s"):
         raise ValueError(f"rpe: unit {unit!r} is not 'm' or 's'")
-    j = np.searchsorted(axis, axis + delta)
-    ok = j < len(axis)
-    if not ok.any():
+    if not math.isfinite(delta):
+        raise ValueError(f"rpe: delta must be a finite number, got {delta!r}")
+    est, ref = _pair("rpe", est, ref)
+    t = np.ascontiguousarray(t, dtype=float)
+    if unit == "s":
+        if t.shape != (len(est),):
+            raise ValueError(f"rpe: t has shape {t.shape}, expected ({len(est)},)")
+        back = np.flatnonzero(~(np.diff(t) >= 0))
+        if len(back):
+            i = int(back[0]) + 1
+            raise ValueError(f"rpe: t must be finite and non-decreasing; sample {i} is at "
+                             f"{t[i]!r} s after {t[i - 1]!r} s")
+    out = _core.metrics_rpe(t, est, ref, float(delta), unit)
+    if out is None:
         return dict(rmse=math.nan, mean=math.nan, median=math.nan, max=math.nan, n=0)
-    i = np.flatnonzero(ok)
-    j = j[ok]
-    err = np.linalg.norm((est[j] - est[i]) - (ref[j] - ref[i]), axis=1)
-    return {**_stats(err), "n": int(len(i))}
+    stats, n = out
+    return {**_named(stats), "n": int(n)}
 
 
 def pyshoe_armse(est: np.ndarray, ref: np.ndarray) -> float:
     """PyShoe's 2-D ARMSE (m): ``mean_k sqrt(((dx)² + (dy)²) / 2)`` after ``align="pyshoe"``
-    (the authors' ``compute_error(..., '2d')``, without their rounding to mm)."""
-    a = align(est, ref, "pyshoe").apply(est)
-    d = a[:, :2] - (np.asarray(ref)[:, :2])
-    return float(np.mean(np.sqrt(np.mean(d**2, axis=1))))
+    (the authors' ``compute_error(..., '2d')``, without their rounding to mm). ``est``,
+    ``ref``: (N, 3) m at the same samples, finite."""
+    est, ref = _pair("pyshoe_armse", est, ref)
+    return float(_core.metrics_pyshoe_armse(est, ref, 0.8))
 
 
 def stride_lengths(pos: np.ndarray, zupt: np.ndarray, ref_pos: np.ndarray, *,
@@ -350,12 +361,13 @@ def stride_lengths(pos: np.ndarray, zupt: np.ndarray, ref_pos: np.ndarray, *,
     if pos.shape[0] != len(zv) or ref_pos.shape[0] != len(zv):
         raise ValueError(f"stride_lengths: pos has {pos.shape[0]} rows, ref_pos "
                          f"{ref_pos.shape[0]}, zupt {len(zv)}; expected the same samples")
-    edges = np.diff(np.r_[0, zv.astype(np.int8), 0])
-    mid = (np.flatnonzero(edges == 1) + np.flatnonzero(edges == -1) - 1) // 2
-    est = np.linalg.norm(np.diff(pos[mid, :2], axis=0), axis=1)
-    ref = np.linalg.norm(np.diff(ref_pos[mid, :2], axis=0), axis=1)
-    ok = np.isfinite(ref) & np.isfinite(est) & (ref >= min_stride)
-    return est[ok], ref[ok]
+    if pos.ndim != 2 or pos.shape[1] < 2 or ref_pos.ndim != 2 or ref_pos.shape[1] < 2:
+        raise ValueError(f"stride_lengths: pos and ref_pos must be (N, >=2) arrays, got "
+                         f"{pos.shape} and {ref_pos.shape}")
+    # Non-finite strides are skipped (a reference marker lost mid-stride), not refused.
+    return _core.metrics_stride_lengths(np.ascontiguousarray(pos[:, :2]),
+                                        np.ascontiguousarray(zv),
+                                        np.ascontiguousarray(ref_pos[:, :2]), float(min_stride))
 
 
 @dataclass
