@@ -266,3 +266,11 @@ def test_a_pyshoe_trial_scores_as_before():
                   old_rpe(rec.t, a, ref, 1.0, "s"))
     assert ev.armse_2d is None
     assert E.pyshoe_armse(est, ref) == pytest.approx(old_armse(est, ref), rel=1e-12)
+
+
+def test_evaluate_names_the_time_of_a_non_finite_estimate():
+    t, est, ref = _walk(80, 2)
+    est[40:] = np.nan
+    with pytest.raises(ValueError, match=f"not finite at 40 of 80 reference times, first at "
+                                         f"t = {t[40]:.3f} s"):
+        sd.evaluate((t, est), (t, ref))

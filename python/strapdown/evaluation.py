@@ -426,11 +426,22 @@ class Evaluation:
         return "\n".join(lines)
 
 
+def _finite_estimate(t: np.ndarray, est: np.ndarray) -> None:
+    """A ValueError naming the first reference time where the associated estimate is not
+    finite (the metrics would be NaN)."""
+    bad = ~np.isfinite(est).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"evaluate: the estimate's position is not finite at {int(bad.sum())} "
+                         f"of {len(t)} reference times, first at t = {t[i]:.3f} s")
+
+
 def _checkpoints(traj_t, traj_pos, cp, align_kind: str):
     """Horizontal errors at the checkpoints (K,) m after ``align_kind`` fitted on them."""
     k = np.asarray(cp.pos, float)
     ref = np.column_stack([k[:, :2], k[:, 2] if k.shape[1] > 2 else np.zeros(len(k))])
     t, est, ref = associate(traj_t, traj_pos, np.asarray(cp.t, float), ref)
+    _finite_estimate(t, est)
     if k.shape[1] == 2:
         est[:, 2] = 0.0  # a 2-D reference: height is not scored
     al = align(est, ref, align_kind)
@@ -532,6 +543,7 @@ def _score(t_est: np.ndarray, p_est: np.ndarray, t_ref: np.ndarray, p_ref: np.nd
                           drift_pct=100.0 * fin / dist if dist > 0 else math.nan,
                           checkpoint_errors=errs, checkpoint_t=tc, notes=notes)
     t, est, refp = associate(t_est, p_est, t_ref, p_ref)
+    _finite_estimate(t, est)
     al = align_fn(est, refp, kind)
     est_a = al.apply(est)
     dist = float(np.sum(np.linalg.norm(np.diff(refp[:, :2], axis=0), axis=1)))
