@@ -1,9 +1,10 @@
-"""``strapdown calibrate accel|gyro|mag FILE -o cal.json``: fit, print, judge, write, plot."""
+"""``strapdown calibrate accel|gyro|mag FILE -o cal.json``: fit, print, judge, write, plot, and
+with ``--report OUT.html`` one self-contained HTML report of the run."""
 
 from __future__ import annotations
 
 import argparse
-import sys
+import inspect
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--height", type=float, default=0.0, help="accel: height m (with --latitude)")
     p.add_argument("--no-acc", action="store_true", help="mag: ignore the accelerometer")
     p.add_argument("--plot", metavar="PNG", help="plot to write (default: <output>.png)")
+    p.add_argument("--report", metavar="HTML", help="also write a self-contained HTML report: "
+                   "the recording, the settings, the fitted parameters with their "
+                   "uncertainties, the quality figures and verdict, the plot and every warning")
     add_format(p)
     p.set_defaults(func=run)
 
@@ -39,10 +43,131 @@ def _fmt(v) -> str:
         "\n", "\n" + " " * 20)
 
 
+#: Units of the fits' settings (keyword arguments), for the report.
+_SETTING_UNITS = {"g": "m/s²", "latitude_deg": "°", "height_m": "m", "min_rest_s": "s",
+                  "field_range": "µT"}
+#: Arguments of the fit functions that are data, not settings.
+_DATA_ARGS = {"acc", "gyr", "mag", "t", "rate"}
+#: Units as the calibration results spell them -> as the report shows them.
+_UNIT_TEXT = {"m/s^2": "m/s²", "uT": "µT", "deg": "°", "1": ""}
+#: Quality entries the report shows elsewhere (as parameters, their uncertainty, notes).
+_SHOWN = {"notes", "allan", "bias_standard_error_rad_s", "hard_iron_std_uT",
+          "field_strength_uT", "dip_deg"}
+#: Units of the quality figures, by the suffix of their name.
+_QUALITY_UNITS = (("_deg_sqrt_h", "°/√h"), ("_deg_h", "°/h"), ("_rad_s", "rad/s"),
+                  ("_m_s2", "m/s²"), ("_uT", "µT"), ("_deg", "°"))
+
+
 def run(args: argparse.Namespace) -> int:
+    from ..report import run_with_report
+
+    return run_with_report(args.report,
+                           f"strapdown calibrate {args.sensor}: {Path(args.file).name}",
+                           lambda rep: _calibrate(args, rep))
+
+
+def _settings_rows(fit, used: dict) -> list[tuple[str, object, str]]:
+    """Every keyword setting of ``fit``: the value this run passed, else the default."""
+    rows = []
+    for p in inspect.signature(fit).parameters.values():
+        if p.kind is p.KEYWORD_ONLY and p.name not in _DATA_ARGS:
+            v = used.get(p.name, p.default)
+            rows.append((p.name, "default (the value used: Fitted parameters)"
+                         if v is None and p.name == "g" else v,
+                         _SETTING_UNITS.get(p.name, "")))
+    return rows
+
+
+def _axis_rows(name: str, value, unit: str) -> list[tuple[str, object, str]]:
+    """One row per axis for a 3-vector, one row for anything else (text and flags as they
+    are)."""
+    if isinstance(value, bool | np.bool_ | str):
+        return [(name, value, unit)]
+    try:
+        a = np.asarray(value, float)
+    except (TypeError, ValueError):
+        return [(name, "; ".join(map(str, value)) if isinstance(value, list | tuple)
+                 else str(value), unit)]
+    if a.shape == (3,):
+        return [(f"{name} {ax}", float(x), unit) for ax, x in zip("xyz", a, strict=True)]
+    return [(name, float(a) if a.ndim == 0 else value, unit)]
+
+
+def _report_fit(rep, res, cal, verdict: str, out: Path, plot: Path | None, draw,
+                notes: list[str]) -> None:
+    """The report's sections for a fit: parameters (matrices as tables) with their
+    uncertainties, quality figures and verdict, the fit's and the command's ``notes``, the
+    plot."""
+    s = rep.section("Fitted parameters")
+    rows: list[tuple[str, object, str]] = [("method", res.method, "")]
+    matrices = []
+    for k, (v, unit) in res.parameters().items():
+        unit = _UNIT_TEXT.get(unit, unit)
+        a = np.asarray(v) if not isinstance(v, str) else None
+        if a is not None and a.shape == (3, 3):
+            matrices.append((k, a, unit))
+        else:
+            rows += _axis_rows(k, v, unit)
+    if hasattr(res, "bias_std"):  # gyroscope: the mean's standard error
+        rows += _axis_rows("bias standard error", res.bias_std, "rad/s")
+    if getattr(res, "hard_iron_std", None) is not None:
+        rows.append(("hard_iron 1σ (largest axis)", res.hard_iron_std, "µT"))
+    s.values(rows)
+    for k, a, unit in matrices:
+        s.table(["row", "x", "y", "z"], [[ax, *map(float, r)] for ax, r in
+                                         zip("xyz", a, strict=True)],
+                caption=f"{k}" + (f" ({unit})" if unit else ""))
+    if hasattr(res, "hard_iron_std") and res.hard_iron_std is None:
+        s.note(f"{res.method}: no uncertainty of the hard iron (only the ellipsoid fit "
+               "gives one, from its covariance).")
+    if hasattr(res, "residual_rms") and hasattr(res, "poses"):
+        s.note("The accelerometer fit gives no parameter covariance: its uncertainty shows in "
+               "the residual RMS of |corrected| − g over the static poses (Quality).")
+    q = rep.section("Quality")
+    qrows: list[tuple[str, object, str]] = []
+    for k, v in res.quality.items():
+        if k in _SHOWN or v is None:
+            continue
+        unit = next((u for suf, u in _QUALITY_UNITS if k.endswith(suf)), "")
+        qrows += _axis_rows(k, v, unit)
+    allan = cal.sensors.get("gyr", {}).get("quality", {}).get("allan")
+    if allan:
+        qrows += _axis_rows("angle random walk", allan["arw_deg_sqrt_h"], "°/√h")
+        qrows += _axis_rows("bias instability", allan["bias_instability_deg_h"], "°/h")
+    qrows += [("verdict", verdict, ""), ("calibration JSON written", str(out), "")]
+    q.values(qrows)
+    for n in [*res.notes, *notes]:
+        q.note(n)
+    if plot is None and hasattr(res, "bias_std") and not notes:
+        q.note("No Allan deviation plot: it needs the whole recording at rest (method "
+               "'static mean') and more than 1000 samples.")
+    if plot is not None:
+        png = plot.read_bytes() if plot.suffix.lower() == ".png" else _png(draw)
+        rep.section("Plot").figure(png, f"{plot.name}: {_PLOT_CAPTION[res.__class__.__name__]}")
+
+
+def _png(draw) -> bytes:
+    """PNG bytes of ``draw(path)`` (the plot functions write to a path; the report needs PNG
+    even when ``--plot`` names an SVG or PDF)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        return Path(draw(Path(d) / "plot.png")).read_bytes()
+
+
+_PLOT_CAPTION = {
+    "AccelCalibration": "norm of each static pose before and after calibration against g",
+    "GyroCalibration": "Allan deviation of each axis with the fitted noise lines",
+    "MagCalibration": "raw and corrected samples (µT) and the coverage of the corrected "
+                      "directions"}
+
+
+def _calibrate(args: argparse.Namespace, rep) -> int:
     import strapdown as sd
     from strapdown.calibration import Calibration, gyro_noise
     from strapdown.calibration.plot import plot_accelerometer, plot_magnetometer
+
+    from ..report import recording_rows
 
     name = Path(args.file).name
     out = Path(args.output) if args.output else Path(f"{name}.{args.sensor}.cal.json")
@@ -50,23 +175,49 @@ def run(args: argparse.Namespace) -> int:
     check_output(out, "calibration JSON")
     check_plot(plot)
     rec = load_inertial(args.file, args.format)
+    if args.sensor == "mag" and rec.mag is None:
+        raise ValueError(f"{args.file} has no magnetometer data")
     print(rec)
+    if rep is not None:
+        rep.section("Recording").values(recording_rows(rec, args.file))
+    fit, data, kw = {
+        "accel": (sd.calibrate_accelerometer, (rec.acc, rec.t),
+                  dict(gyr=rec.gyr, method=args.method or "multi-position", g=args.g,
+                       latitude_deg=args.latitude, height_m=args.height)),
+        "gyro": (sd.calibrate_gyroscope, (rec.gyr, rec.t), dict(acc=rec.acc)),
+        "mag": (sd.calibrate_magnetometer, (rec.mag, None if args.no_acc else rec.acc),
+                dict(method=args.method or "ellipsoid"))}[args.sensor]
+    if rep is not None:
+        extra = [("accelerometer", "ignored (--no-acc)" if args.no_acc else "used", "")] if (
+            args.sensor == "mag") else []
+        rep.section("Settings").values([("sensor", args.sensor, "")] + extra
+                                       + _settings_rows(fit, kw))
+    draw = None
+    extra_notes: list[str] = []
     try:
+        res = fit(*data, **kw)
         if args.sensor == "accel":
-            res = sd.calibrate_accelerometer(rec.acc, rec.t, gyr=rec.gyr,
-                                             method=args.method or "multi-position", g=args.g,
-                                             latitude_deg=args.latitude, height_m=args.height)
             cal = Calibration.from_results(sensor=rec.sensor, acc=res)
             good = res.residual_rms < 0.01 * res.g
             verdict = "good" if good else "poor: large residual, some poses may have moved"
-            plot_accelerometer(res, plot, title=name)
+
+            def draw(path):
+                return plot_accelerometer(res, path, title=name)
         elif args.sensor == "gyro":
-            res = sd.calibrate_gyroscope(rec.gyr, rec.t, acc=rec.acc)
             cal = Calibration.from_results(sensor=rec.sensor, gyr=res)
             verdict = f"{res.method}, {res.rest_fraction:.0%} of the recording at rest"
+            noise = None
             if res.method == "static mean" and len(rec) > 1000:
-                noise = gyro_noise(rec.gyr, rec.rate)
-                noise.plot(plot, title=f"{name}: Allan deviation")
+                try:
+                    noise = gyro_noise(rec.gyr, rec.rate)
+                except sd.CalibrationError as e:
+                    # The bias stands without the noise figures: say why they are missing.
+                    extra_notes.append(f"no Allan deviation: {e}")
+                    print(f"  note: {extra_notes[-1]}")
+            if noise is not None:
+
+                def draw(path):
+                    return noise.plot(path, title=f"{name}: Allan deviation")
                 cal.sensors["gyr"]["quality"]["allan"] = {
                     "arw_deg_sqrt_h": noise.arw_deg_sqrt_h.tolist(),
                     "bias_instability_deg_h": noise.bias_instability_deg_h.tolist(),
@@ -76,19 +227,19 @@ def run(args: argparse.Namespace) -> int:
             else:
                 plot = None
         else:
-            if rec.mag is None:
-                print(f"strapdown calibrate: error: {args.file} has no magnetometer data",
-                      file=sys.stderr)
-                return 2
-            res = sd.calibrate_magnetometer(rec.mag, None if args.no_acc else rec.acc,
-                                            method=args.method or "ellipsoid")
             cal = Calibration.from_results(sensor=rec.sensor, mag=res)
             verdict = ("valid in every attitude" if res.valid_3d else
                        "valid for LEVEL motion only" if res.level_only else
                        "NOT valid in 3-D (see notes)")
-            plot_magnetometer(rec.mag, res, plot, title=name)
+
+            def draw(path):
+                return plot_magnetometer(rec.mag, res, path, title=name)
+        if draw is not None:
+            draw(plot)
     except sd.CalibrationError as e:
         print(f"strapdown calibrate {args.sensor}: refused: {e}")
+        if rep is not None:
+            rep.section("Refused").warning(f"the data cannot support this calibration: {e}")
         return 1
     print(f"method: {res.method}")
     for k, (v, unit) in res.parameters().items():
@@ -104,4 +255,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {out}")
     if plot is not None:
         print(f"wrote {plot}")
+    if rep is not None:
+        _report_fit(rep, res, cal, verdict, out, plot, draw, extra_notes)
     return 0
