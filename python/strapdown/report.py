@@ -3,8 +3,8 @@ warnings and matplotlib figures embedded as base64 PNG (no network, no external 
 
 Build with :class:`Report` (``rep.section("Results").values([...])``) or in one call with
 :func:`write_report`. Every piece of text is escaped, so file names and messages with ``<`` or
-``&`` show as written. The ``--report OUT.html`` option of ``strapdown orient``, ``track`` and
-``eval`` uses this module; :func:`recording_rows`, :func:`settings_rows` and
+``&`` show as written. The ``--report OUT.html`` option of ``strapdown orient``, ``track``,
+``eval`` and ``calibrate`` uses this module; :func:`recording_rows`, :func:`settings_rows` and
 :func:`evaluation_rows` turn the package's objects into table rows (SI units, as everywhere).
 """
 
