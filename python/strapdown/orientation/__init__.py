@@ -50,9 +50,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from . import _core
-from .recording import Recording
-from .rotations import quat_to_euler
+from .. import _core
+from ..recording import Recording
+from ..rotations import quat_to_euler
 
 __all__ = [
     "METHODS",
