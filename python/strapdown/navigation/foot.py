@@ -46,11 +46,11 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
-from ._rate import in_gap, nearest_index, on_grid, step_spread, uniform_grid
-from .recording import Recording
-from .rotations import euler_to_quat, quat_rotate
-from .trajectory import FLAG_NO_REST, FLAG_UNAIDED, Trajectory
+from .. import _core
+from .._rate import in_gap, nearest_index, on_grid, step_spread, uniform_grid
+from ..recording import Recording
+from ..rotations import euler_to_quat, quat_rotate
+from ..trajectory import FLAG_NO_REST, FLAG_UNAIDED, Trajectory
 
 __all__ = ["MODES", "DetectorSettings", "FootSettings", "NavigationWarning",
            "StrapdownSettings", "detect_zero_velocity", "fix_frame_positions", "gyro_ranges",
@@ -607,7 +607,7 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
         if np.all(np.isfinite(m0)):
             mag_ref = tuple(float(x) for x in m0)
             # Start in true ENU: yaw from the tilt-compensated field (seed eq 3.33).
-            from .orientation import tilt_angles
+            from ..orientation import tilt_angles
 
             yaw = float(tilt_angles(acc0, m0)[2])
             q0 = _tilt_quat(acc0, yaw)
@@ -698,7 +698,7 @@ def _fix_arrays(fixes: Any) -> tuple[np.ndarray, np.ndarray, str]:
     import os
 
     if isinstance(fixes, (str, os.PathLike)):
-        from .io import read_tum
+        from ..io import read_tum
 
         t, pos, _ = read_tum(fixes)
         what = f"fixes {os.fspath(fixes)}"
@@ -958,7 +958,7 @@ def point_on_body(pos: np.ndarray, vel: np.ndarray, quat_wxyz: np.ndarray,
     frame; ``lever_arm_m`` (3,) m in the sensor frame from the IMU to the point. Returns
     ``pos + R r`` and ``vel + R (ω × r)`` (rigid body).
     """
-    from .rotations import quat_rotate
+    from ..rotations import quat_rotate
 
     r = _lever(lever_arm_m)
     q = np.asarray(quat_wxyz, float)
@@ -1039,7 +1039,7 @@ def smooth_swings(t: np.ndarray, pos: np.ndarray, vel: np.ndarray, zv: np.ndarra
 
 
 def _track_strapdown(rec: Recording, s: StrapdownSettings) -> Trajectory:
-    from .orientation import METHODS, estimate_orientation
+    from ..orientation import METHODS, estimate_orientation
 
     t, dt, gyr, acc, mag, held = _clean_inputs(rec)
     if s.quat_wxyz is not None:
@@ -1094,7 +1094,7 @@ def track(rec: Recording, mode: str = "foot", settings: Any = None,
     if not isinstance(rec, Recording):
         raise TypeError(f"track: expected a strapdown.Recording, got {type(rec).__name__}")
     if mode == "handheld":  # pedestrian dead reckoning: strapdown.pdr (start=, PdrSettings)
-        from .pdr import handheld_trajectory
+        from ..pdr import handheld_trajectory
 
         return handheld_trajectory(rec, settings=settings, **settings_kw)
     kinds = {"foot": FootSettings, "strapdown": StrapdownSettings}
