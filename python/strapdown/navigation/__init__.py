@@ -37,21 +37,19 @@ zero-velocity update); both with a warning saying how many samples.
 """
 
 from .. import _core  # noqa: F401  (bench/foot.py times the kernel through this name)
-from .foot import (  # noqa: F401  (private names: tests/test_nav.py)
+from .detector import (  # noqa: F401  (_drop_extra_stances: tests/test_nav.py)
+    _drop_extra_stances,
+    detect_zero_velocity,
+)
+from .foot import fix_frame_positions, point_on_body, rectilinear_strides, smooth_swings, track
+from .inputs import gyro_ranges
+from .settings import (  # noqa: F401  (G0: a module attribute before the split)
     G0,
     MODES,
     DetectorSettings,
     FootSettings,
     NavigationWarning,
     StrapdownSettings,
-    _drop_extra_stances,
-    detect_zero_velocity,
-    fix_frame_positions,
-    gyro_ranges,
-    point_on_body,
-    rectilinear_strides,
-    smooth_swings,
-    track,
 )
 
 __all__ = ["MODES", "DetectorSettings", "FootSettings", "NavigationWarning",
