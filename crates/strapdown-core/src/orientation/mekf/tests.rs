@@ -1,0 +1,181 @@
+//! Unit tests of the error-state filter: the level low-pass against its closed form, and rest
+//! detection with bias learning on synthetic still and turning sensors.
+
+use super::*;
+
+/// Step response of the unit-gain kernel `(8/τ) e^{−2s/τ} sin²(s/τ)`, integrated in closed
+/// form: `1 − e^{−2X} (2 − cos 2X + sin 2X)`, `X = t/τ`.
+fn step_closed_form(t: f64, tau: f64) -> f64 {
+    let x = t / tau;
+    1.0 - (-2.0 * x).exp() * (2.0 - (2.0 * x).cos() + (2.0 * x).sin())
+}
+
+#[test]
+fn level_lowpass_is_the_squared_butterworth_kernel() {
+    let (tau, dt) = (3.0, 0.0035);
+    let k = LevelCoef::new(tau, dt);
+    let mut lp = LevelLp::default();
+    lp.hold(0.0, 0.5 * tau);
+    let mut worst: f64 = 0.0;
+    for i in 1..=8000 {
+        let y = lp.step(1.0, &k);
+        // The held-input discretisation samples the kernel's integral at the step ends.
+        worst = worst.max((y - step_closed_form(i as f64 * dt, tau)).abs());
+    }
+    assert!(worst < 1e-9, "worst {worst}");
+    // Unit gain: a held level stays put, and a step is followed fully.
+    let mut held = LevelLp::default();
+    held.hold(4.0, 0.5 * tau);
+    assert!((held.step(4.0, &k) - 4.0).abs() < 1e-12);
+    assert!((lp.step(1.0, &k) - 1.0).abs() < 1e-4);
+}
+
+#[test]
+fn level_forgets_as_the_squared_kernel_after_motion() {
+    // After a long burst the level decays as the kernel's tail: at 2τ after the end it
+    // keeps 1 − S(2τ) of the burst's squared level, far less than the Butterworth's own
+    // h-weighted tail.
+    let (tau, dt) = (3.0, 0.01);
+    let k = LevelCoef::new(tau, dt);
+    let mut lp = LevelLp::default();
+    lp.hold(25.0, 0.5 * tau);
+    let mut y = 25.0;
+    for _ in 0..600 {
+        y = lp.step(0.0, &k);
+    }
+    let expect = 25.0 * (1.0 - step_closed_form(6.0, tau));
+    assert!((y - expect).abs() < 1e-6 * 25.0, "{y} vs {expect}");
+    let x: f64 = 2.0;
+    // The Butterworth's weight older than 2τ: ∫_x^∞ 2 e^{−y} sin y dy = e^{−x}(sin x + cos x).
+    let butterworth_tail = (-x).exp() * (x.sin() + x.cos());
+    assert!(
+        y / 25.0 < butterworth_tail,
+        "{} vs {}",
+        y / 25.0,
+        butterworth_tail
+    );
+}
+
+/// Still or turning sensor (sensor→ENU `q0`, body rate `w` rad/s) with gyro offset `bias`,
+/// 100 Hz for `secs`; deterministic noise (0.1 °/s gyro, 0.05 m/s² acc, 0.5 µT mag).
+/// Returns the filter and the fraction of the last 2 s flagged rest.
+fn run(q0: &Quat, w: &Vec3, bias: &Vec3, with_mag: bool, secs: f64) -> (Mekf, f64) {
+    let dt = 0.01;
+    let d = std::f64::consts::PI / 180.0;
+    let field = [0.0, 49.0 * (64.0 * d).cos(), -49.0 * (64.0 * d).sin()];
+    let mut f = Mekf::new(MekfParams::default());
+    let mut state: u64 = 12345;
+    let mut noise = |s: f64| {
+        // Sum of 4 uniforms (LCG), variance 4/12: scaled to σ = s.
+        let mut x = 0.0;
+        for _ in 0..4 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            x += (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        }
+        x * s * 3f64.sqrt()
+    };
+    let n = (secs / dt) as usize;
+    let mut q = *q0;
+    let mut rest = 0;
+    for k in 0..n {
+        q = crate::quat::integrate(&q, w, dt);
+        let a = crate::quat::rotate_inv(&q, &[0.0, 0.0, 9.81]);
+        let m = crate::quat::rotate_inv(&q, &field);
+        let g: Vec3 = std::array::from_fn(|i| w[i] + bias[i] + noise(0.1 * d));
+        let a: Vec3 = std::array::from_fn(|i| a[i] + noise(0.05));
+        let m: Vec3 = std::array::from_fn(|i| m[i] + noise(0.5));
+        f.step(&g, &a, with_mag.then_some(&m), dt);
+        if k >= n - 200 && f.flags() & flags::REST != 0 {
+            rest += 1;
+        }
+    }
+    (f, rest as f64 / 200.0)
+}
+
+#[test]
+fn large_gyro_offset_at_rest_is_learnt_6d_and_9d() {
+    // A hobby gyro's 1.2/−1.5/0.9 °/s offset: beyond the prior's 3σ, but the accelerometer
+    // shows the sensor does not tilt, so the rest is found and the offset learnt.
+    let d = std::f64::consts::PI / 180.0;
+    let bias = [1.2 * d, -1.5 * d, 0.9 * d];
+    for q0 in [
+        [1.0, 0.0, 0.0, 0.0],
+        crate::quat::from_rotvec(&[0.3, -0.2, 0.9]),
+    ] {
+        for with_mag in [false, true] {
+            let (f, rest) = run(&q0, &[0.0; 3], &bias, with_mag, 10.0);
+            let b = f.gyro_bias();
+            for i in 0..3 {
+                assert!(
+                    (b[i] - bias[i]).abs() < 0.05 * d,
+                    "mag {with_mag} axis {i}: {} vs {} °/s",
+                    b[i] / d,
+                    bias[i] / d
+                );
+            }
+            assert!(rest > 0.99, "rest fraction {rest}");
+        }
+    }
+}
+
+#[test]
+fn slow_steady_tilting_turn_is_not_taken_for_a_bias() {
+    // 1 °/s about a horizontal axis (no offset) for 10 s: the gravity direction turns by
+    // 10°, so however quiet the gyro is, this is no rest and the bias stays near zero.
+    let d = std::f64::consts::PI / 180.0;
+    let q0 = crate::quat::from_rotvec(&[0.2, 0.1, 0.5]);
+    for with_mag in [false, true] {
+        let (f, rest) = run(&q0, &[1.0 * d, 0.0, 0.0], &[0.0; 3], with_mag, 10.0);
+        assert!(rest == 0.0, "rest fraction {rest}");
+        let b = f.gyro_bias();
+        assert!(
+            crate::quat::norm3(&b) < 0.3 * d,
+            "bias {:?} °/s",
+            b.map(|x| x / d)
+        );
+    }
+}
+
+#[test]
+fn offset_about_gravity_is_learnt_in_9d_from_the_still_field() {
+    // 0.1/0.1/1.2 °/s with the sensor level: mostly about gravity, which the accelerometer
+    // cannot see; the field's heading stays put while the mean rate claims a 1.2 °/s turn.
+    let d = std::f64::consts::PI / 180.0;
+    let bias = [0.1 * d, 0.1 * d, 1.2 * d];
+    for q0 in [
+        [1.0, 0.0, 0.0, 0.0],
+        crate::quat::from_rotvec(&[0.0, 0.0, 2.0]),
+    ] {
+        let (f, rest) = run(&q0, &[0.0; 3], &bias, true, 15.0);
+        let b = f.gyro_bias();
+        for i in 0..3 {
+            assert!(
+                (b[i] - bias[i]).abs() < 0.05 * d,
+                "axis {i}: {} vs {} °/s",
+                b[i] / d,
+                bias[i] / d
+            );
+        }
+        // The proof needs the claimed turn past twice the heading tolerance (12° at the
+        // default 6°): rest from about 13 s on.
+        assert!(rest > 0.75, "rest fraction over the last 2 s {rest}");
+    }
+}
+
+#[test]
+fn steady_turn_about_the_vertical_is_not_rest_in_9d() {
+    // 1 °/s about the vertical, no offset: the field's heading turns by 1 °/s.
+    let d = std::f64::consts::PI / 180.0;
+    let q0 = crate::quat::from_rotvec(&[0.2, 0.1, 0.5]);
+    let w = crate::quat::rotate_inv(&q0, &[0.0, 0.0, 1.0 * d]);
+    let (f, rest) = run(&q0, &w, &[0.0; 3], true, 20.0);
+    assert!(rest == 0.0, "rest fraction {rest}");
+    let b = f.gyro_bias();
+    assert!(
+        crate::quat::norm3(&b) < 0.3 * d,
+        "bias {:?} °/s",
+        b.map(|x| x / d)
+    );
+}
