@@ -37,12 +37,14 @@ zero-velocity update); both with a warning saying how many samples.
 """
 
 from .. import _core  # noqa: F401  (bench/foot.py times the kernel through this name)
+from .api import track
 from .detector import (  # noqa: F401  (_drop_extra_stances: tests/test_nav.py)
     _drop_extra_stances,
     detect_zero_velocity,
 )
-from .foot import fix_frame_positions, point_on_body, rectilinear_strides, smooth_swings, track
+from .fixes import fix_frame_positions
 from .inputs import gyro_ranges
+from .lever import point_on_body
 from .settings import (  # noqa: F401  (G0: a module attribute before the split)
     G0,
     MODES,
@@ -51,6 +53,7 @@ from .settings import (  # noqa: F401  (G0: a module attribute before the split)
     NavigationWarning,
     StrapdownSettings,
 )
+from .strides import rectilinear_strides, smooth_swings
 
 __all__ = ["MODES", "DetectorSettings", "FootSettings", "NavigationWarning",
            "StrapdownSettings", "detect_zero_velocity", "fix_frame_positions", "gyro_ranges",
