@@ -392,3 +392,13 @@ def test_broad_madgwick_marg_published_level():
         tr = rec.truth
         totals.append(broad_scores(ori.quat_wxyz, tr.quat_wxyz, tr.movement)["total_rmse"])
     assert abs(np.mean(totals) - 4.20) < 0.15, totals
+
+
+@pytest.mark.parametrize("method", ["mekf", "madgwick"])
+def test_input_warnings_point_at_the_callers_line(method):
+    gyr = np.zeros((200, 3))
+    acc = np.tile([0.0, 0.0, 9.81], (200, 1))
+    acc[50] = np.nan
+    with pytest.warns(so.OrientationWarning, match="non-finite") as got:
+        sd.estimate_orientation(gyr, acc, rate=100.0, method=method)
+    assert {w.filename for w in got if "non-finite" in str(w.message)} == {__file__}

@@ -56,8 +56,9 @@ def _warn_inputs(gyr: np.ndarray, acc: np.ndarray, mag: np.ndarray | None, metho
             i = np.flatnonzero(bad)
             notes.append(f"{name}: {len(i)} non-finite sample(s) (first at {i[0]}): {what}")
     if notes and method != "tilt":
+        # Always two frames below the public call (via _prepare or _mekf_result).
         warnings.warn(f"estimate_orientation({method!r}): " + "; ".join(notes),
-                      OrientationWarning, stacklevel=3)
+                      OrientationWarning, stacklevel=4)
 
 
 def _timing(n: int, rate: float | None, t: Any) -> tuple[dict[str, Any], np.ndarray]:
