@@ -18,7 +18,7 @@
 //!   orientation filter for IMUs and MARGs", Sensors 15(8), 2015, §5.1, fig. 5) on the low-passed
 //!   vector: `f = 1` while `|‖a_lp‖ − g| ≤ e_low`, falling linearly to `0` at `e_high`, so that a
 //!   sustained acceleration the low-pass cannot average out does not tilt the estimate;
-//! - magnetometer: gated on the field's norm and dip ([`mag_gate`]);
+//! - magnetometer: gated on the field's norm and dip (the private `mag_gate` submodule);
 //! - bias: the complementary filter is the steady-state form of a Kalman filter on the attitude
 //!   error (Higgins, "A comparison of complementary and Kalman filtering", IEEE TAES 11(3),
 //!   1975); the state it leaves out, a constant gyro bias `b`, shows as a persistent correction.
@@ -29,8 +29,9 @@
 //!   accepted magnetometer sample (never in 6-D, where heading bias is unobservable) — with
 //!   measurement variance `σ_r²/(f² dt)` (a white residual rate of density `σ_r`) and feeds
 //!   `b̂` back into the next prediction: a proportional–integral loop whose integral gain is the
-//!   Kalman gain. At rest ([`rest`]) the low-passed gyro observes `b` itself on all three
-//!   sensor axes (1σ `σ_rest` per `rest_tau_s`), which also fixes the vertical axis in 6-D.
+//!   Kalman gain. At rest (the private `rest` submodule) the low-passed gyro observes `b`
+//!   itself on all three sensor axes (1σ `σ_rest` per `rest_tau_s`), which also fixes the
+//!   vertical axis in 6-D.
 //!
 //! Time constants: along an axis observed all the time, the steady-state Kalman gain makes the
 //! bias loop `ḃ = c / T_b` with `T_b = σ_r/σ_rw` (`σ_rw` the bias random walk) and damping

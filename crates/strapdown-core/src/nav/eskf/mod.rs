@@ -1,6 +1,7 @@
 //! A 15-state error-state Kalman filter for a foot-mounted IMU, aided by zero-velocity
 //! (ZUPT) and zero-angular-rate (ZARU) updates, with optional magnetometer heading and
-//! heuristic drift elimination (HDE, the report's reference [51]).
+//! heuristic drift elimination (HDE, the report's reference \[51\]: Ju, Lee, Park, Lee & Park,
+//! "Advanced heuristic drift elimination for indoor pedestrian navigation", IPIN 2014).
 //!
 //! Nominal state: position `p` and velocity `v` (ENU, m, m/s), orientation `q` (sensor → ENU),
 //! accelerometer bias `b_a` (m/s²) and gyroscope bias `b_g` (rad/s), both in the sensor frame.

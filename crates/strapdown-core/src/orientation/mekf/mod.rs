@@ -43,7 +43,7 @@ mod tests;
 
 pub use params::MekfParams;
 
-/// Per-sample flags (bits of [`MekfOutput::flags`]).
+/// Per-sample flags (bits of [`MekfOutput::flags`](super::MekfOutput::flags)).
 pub mod flags {
     /// Rest detected; the bias was observed directly.
     pub const REST: u8 = 1;
