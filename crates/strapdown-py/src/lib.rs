@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod calib;
+mod foot_live;
 mod imu;
 mod mekf;
 mod metrics;
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     calib::register(m)?;
     orientation::register(m)?;
     nav::register(m)?;
+    foot_live::register(m)?;
     pdr::register(m)?;
     stream::register(m)?;
     metrics::register(m)?;

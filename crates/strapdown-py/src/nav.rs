@@ -29,7 +29,7 @@ fn det_params(d: &Bound<'_, PyDict>) -> PyResult<DetectorParams> {
     })
 }
 
-fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
+pub(crate) fn ins_params(d: &Bound<'_, PyDict>) -> PyResult<FootInsParams> {
     read("foot INS", d, |p| FootInsParams {
         g: p.number("g"),
         acc_noise: p.number("acc_noise"),
