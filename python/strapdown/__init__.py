@@ -18,7 +18,7 @@ from .evaluation import Evaluation, evaluate
 from .io import ReadError, RepairWarning, load, read_tum, write_csv, write_tum
 from .metrics import broad_scores, orientation_errors
 from .multi_imu import FusionError, FusionWarning, fuse_imus
-from .navigation import DetectorSettings, FootSettings, StrapdownSettings, track
+from .navigation import DetectorSettings, FootSettings, FootTracker, StrapdownSettings, track
 from .orientation import (
     ComplementarySettings,
     HybridSettings,
@@ -47,4 +47,4 @@ __all__ = ["Checkpoints", "ReadError", "Recording", "Truth", "__version__", "bro
            "Calibration", "CalibrationError", "MagCalibration", "calibrate_accelerometer",
            "calibrate_gyroscope", "calibrate_magnetometer",
            "DetectorSettings", "Evaluation", "FootSettings", "StrapdownSettings", "Trajectory",
-           "evaluate", "track"]
+           "evaluate", "track", "FootTracker"]

@@ -45,6 +45,7 @@ from .detector import (  # noqa: F401  (_drop_extra_stances: tests/test_nav.py)
 from .fixes import fix_frame_positions
 from .inputs import gyro_ranges
 from .lever import point_on_body
+from .live import FootTracker
 from .settings import (  # noqa: F401  (G0: a module attribute before the split)
     G0,
     MODES,
@@ -55,6 +56,6 @@ from .settings import (  # noqa: F401  (G0: a module attribute before the split)
 )
 from .strides import rectilinear_strides, smooth_swings
 
-__all__ = ["MODES", "DetectorSettings", "FootSettings", "NavigationWarning",
+__all__ = ["MODES", "DetectorSettings", "FootSettings", "FootTracker", "NavigationWarning",
            "StrapdownSettings", "detect_zero_velocity", "fix_frame_positions", "gyro_ranges",
            "point_on_body", "rectilinear_strides", "smooth_swings", "track"]

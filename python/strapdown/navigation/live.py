@@ -54,7 +54,8 @@ class FootTracker:
     with ``gyr_bias="rest"``, the gyroscope bias from its first half (at most
     ``init_rest_s``), as the batch; the tracker waits until that rest ends or has lasted
     ``2 · init_rest_s``, then runs the INS over the samples it held, so nothing is lost. Until
-    then ``update`` returns the start (0, 0, 0) (the foot is at rest). Without such a rest the
+    then ``update`` returns the start (0, 0, 0) (the foot is at rest; ``FLAG_NO_REST`` while
+    no rest has been seen yet, the first ``latency_s``). Without such a rest the
     tilt comes from the first 0.1 s, bias 0, with a :class:`NavigationWarning` and
     ``FLAG_NO_REST`` until the first zero-velocity update.
 
@@ -114,8 +115,14 @@ class FootTracker:
         self._flags = 0
         self._stance = False
         self._stat = math.inf
+        #: Gravity, m/s², the INS uses (measured at the initial rest unless ``settings.g``).
         self.g: float | None = None
+        #: The held samples that gave tilt, g and the gyroscope bias (None: no rest found).
         self.initial_rest: slice | None = None
+        #: The gyroscope bias the INS started with, rad/s (sensor frame).
+        self.gyr_bias0: np.ndarray | None = None
+        #: How many samples the start-up held (returned as the start) before the INS ran.
+        self.start_up_samples = 0
 
     # -- state -------------------------------------------------------------------------
     @property
@@ -235,6 +242,8 @@ class FootTracker:
                 self._start_up(done=False)
             if self._ins is None:
                 self._stance = zv
+                # Not yet known to be at rest: the start reported may be wrong by the motion.
+                self._flags = FLAG_NO_REST if self._rest_t is None else 0
                 return self._pos.copy()
         else:
             self._step(g, a, d, zv, sigma)
@@ -296,6 +305,8 @@ class FootTracker:
             g = float(np.nanmean(np.linalg.norm(acc[rest], axis=1))) if s.g is None else s.g
         self.g = float(g)
         self.initial_rest = rest
+        self.gyr_bias0 = np.asarray(bg0, float)
+        self.start_up_samples = len(held)
         if not self._det_g_fixed:
             self._det_params = s.detector.core_params(self.g)
         params = s.core_params(self.g, False)
