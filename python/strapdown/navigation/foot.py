@@ -63,6 +63,16 @@ def _initial_rest(t, acc, gyr, zv, max_s) -> slice | None:
     return slice(start, stop)
 
 
+def _from_rest(acc: np.ndarray, gyr: np.ndarray, rest: slice, s: FootSettings
+               ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The start from a rest: mean specific force (its tilt), gyro bias (the median rate, or 0
+    unless ``s.gyr_bias == "rest"``) and g (the rest's mean norm unless ``s.g`` is given)."""
+    acc0 = np.nanmean(acc[rest], axis=0)
+    bg0 = np.nanmedian(gyr[rest], axis=0) if s.gyr_bias == "rest" else np.zeros(3)
+    g = float(np.nanmean(np.linalg.norm(acc[rest], axis=1))) if s.g is None else s.g
+    return acc0, bg0, g
+
+
 def _tilt_quat(acc_mean: np.ndarray, yaw: float = 0.0) -> np.ndarray:
     ax, ay, az = acc_mean
     roll = math.atan2(ay, az)
@@ -129,9 +139,7 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
                       f"{len(first)} samples, gyro bias 0, g = {g:.4f} m/s²: the start is "
                       "flagged unreliable", NavigationWarning, stacklevel=3)
     else:
-        acc0 = np.nanmean(acc[rest], axis=0)
-        bg0 = np.nanmedian(gyr[rest], axis=0) if s.gyr_bias == "rest" else np.zeros(3)
-        g = float(np.nanmean(np.linalg.norm(acc[rest], axis=1))) if s.g is None else s.g
+        acc0, bg0, g = _from_rest(acc, gyr, rest, s)
     if not zv.any():
         warnings.warn(f"{src}: the detector found no zero-velocity sample: the trajectory is "
                       "unaided inertial integration and unreliable throughout",

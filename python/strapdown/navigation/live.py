@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import _core
 from ..trajectory import FLAG_NO_REST, Trajectory
-from .foot import _samples_within, _tilt_quat
+from .foot import _from_rest, _samples_within, _tilt_quat
 from .settings import G0, FootSettings, NavigationWarning
 
 # A rest must start this soon after the first sample to initialise from it (as the batch).
@@ -300,9 +300,7 @@ class FootTracker:
                           f"g = {g:.4f} m/s²: flagged FLAG_NO_REST until the first "
                           "zero-velocity update", NavigationWarning, stacklevel=3)
         else:
-            acc0 = np.nanmean(acc[rest], axis=0)
-            bg0 = np.nanmedian(gyr[rest], axis=0) if s.gyr_bias == "rest" else np.zeros(3)
-            g = float(np.nanmean(np.linalg.norm(acc[rest], axis=1))) if s.g is None else s.g
+            acc0, bg0, g = _from_rest(acc, gyr, rest, s)
         self.g = float(g)
         self.initial_rest = rest
         self.gyr_bias0 = np.asarray(bg0, float)
