@@ -115,3 +115,41 @@ def test_stream_foot_state_equals_run_exactly_and_lines_keep_the_plain_view(tmp_
     assert "foot:" not in out and " pos " not in out
     strip = re.compile(r"  (foot initialising|pos +[-\d.]+ +[-\d.]+ +[-\d.]+ m  stance (yes|no ))")
     assert [strip.sub("", ln) for ln in with_foot] == _lines(out)
+
+
+def test_foot_view_short_stream_and_time_going_back_are_reported_not_raised():
+    """Fewer samples than the rate needs (no info frame) are tracked at the end; a sample
+    whose time does not increase gets the nominal interval, with a warning."""
+    from strapdown.commands.stream import FootView
+
+    assert FootView().finish() == ["foot: no sample: not tracked"]
+    one = FootView()
+    one.add(0, 0.0, np.zeros(3), np.array([0.0, 0.0, 9.81]))
+    assert "cannot tell the rate" in one.finish()[0]
+
+    # 8 samples (< RATE_SAMPLES): the rate is measured at the end, from 7 intervals.
+    short = FootView()
+    t = 0.01 * np.arange(8)
+    t[5] = t[4]  # device time stands still
+    for k in range(8):
+        short.add(0, float(t[k]), np.zeros(3), np.array([0.0, 0.0, 9.81]))
+    assert short.tracker is None  # still measuring the rate
+    with pytest.warns(UserWarning) as got:  # too short a rest (< the detector's run): warned
+        lines = short.finish()
+    msgs = [str(w.message) for w in got]
+    assert any("device time went from 0.040000 s to 0.040000 s" in m for m in msgs)
+    assert any("no rest at the start" in m for m in msgs)
+    assert short.rate_hz == pytest.approx(100.0)
+    assert "1 sample(s) with device time going back" in lines[0]
+    assert "from the median interval of the first 8 samples" in lines[0]
+    assert short.tracker.initialised and np.isfinite(short.tracker.pos).all()
+
+    # 1 s at rest with the info frame's rate: starts from the rest and stays at the start.
+    long = FootView({0: {"rate_hz": 100.0}})
+    for k in range(100):
+        long.add(0, 0.01 * k, np.zeros(3), np.array([0.0, 0.0, 9.81]))
+    lines = long.finish()
+    assert long.tracker.initial_rest is not None and long.tracker.g == pytest.approx(9.81)
+    assert np.allclose(long.tracker.pos, 0, atol=1e-9) and long.distance_m < 1e-9
+    assert lines == ["foot: walked 0.000 m, final position E 0.000 N 0.000 U 0.000 m "
+                     "(rate 100.000 Hz from the info frame)"]

@@ -112,13 +112,13 @@ class FootView:
         """Ends the start-up with what came (a stream that ended early) and returns the
         summary lines: distance walked (path length of the positions, m) and final position."""
         if self.tracker is None and self._held:
+            started = self._start_from_intervals()
             held, self._held = self._held, []
-            if self._start_from_intervals():
-                for sample in held:
-                    self._step(*sample)
-            else:
+            if not started:
                 return [f"foot: {len(held)} sample(s) cannot tell the rate (no info frame): "
                         "not tracked"]
+            for sample in held:
+                self._step(*sample)
         if self.tracker is None:
             return ["foot: no sample: not tracked"]
         self.tracker.flush()
