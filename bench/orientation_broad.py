@@ -24,6 +24,11 @@ optical reference delayed by ``D`` ms, i.e. the reference orientation at ``t −
 (normalised linear interpolation between adjacent valid reference samples; samples whose
 neighbours are not both valid are left out). At 300–430 °/s a 2.6 ms offset between the IMU and
 the reference clocks is 1.4° of error common to every method (``bench/README.md``, round 7).
+
+``--gyro-shift S`` (diagnostic, not the protocol): every method, ours and the peers, gets the
+gyroscope moved by ``S`` samples along the line through each sample and the one before,
+``g'ₖ = gₖ + S·(gₖ − gₖ₋₁)`` (causal; −0.5 is the trapezoid's mid-interval rate, +0.5 one
+half-sample extrapolated ahead). It asks the reference-delay question from the IMU's side.
 """
 
 from __future__ import annotations
@@ -84,6 +89,14 @@ def delayed_reference(rec: Recording, delay_s: float) -> Recording:
     qi /= np.linalg.norm(qi, axis=1, keepdims=True)
     qi[~inside] = np.nan
     return replace(rec, truth=replace(tr, quat_wxyz=qi, quat_valid=inside))
+
+
+def shifted_gyro(rec: Recording, samples: float) -> Recording:
+    """``rec`` with its gyroscope moved by ``samples`` along the line through each sample and
+    the one before (the first sample unchanged); a diagnostic of timing, not a filter."""
+    g = np.asarray(rec.gyr, dtype=float)
+    prev = np.vstack([g[:1], g[:-1]])
+    return replace(rec, gyr=np.ascontiguousarray(g + samples * (g - prev)))
 
 
 def without_mag(rec: Recording) -> Recording:
@@ -211,13 +224,15 @@ def select(items: list, keys: list[str], patterns: str | None, what: str) -> lis
 
 
 def run_bench(data: Path, trial_paths: list[Path], methods: list[Method],
-              ref_delay_s: float = 0.0) -> list[dict]:
+              ref_delay_s: float = 0.0, gyro_shift: float = 0.0) -> list[dict]:
     rows = []
     groups = trial_groups(data, [p.stem for p in trial_paths])
     for path in trial_paths:
         rec = load_trial(path)
         if ref_delay_s:
             rec = delayed_reference(rec, ref_delay_s)
+        if gyro_shift:
+            rec = shifted_gyro(rec, gyro_shift)
         tr = rec.truth
         print(f"{path.stem}: {len(rec)} samples, {rec.rate:.1f} Hz", file=sys.stderr, flush=True)
         for m in methods:
@@ -332,6 +347,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ref-delay-ms", type=float, default=0.0,
                     help="diagnostic: score against the reference delayed by this many ms "
                          "(BROAD protocol: 0)")
+    ap.add_argument("--gyro-shift", type=float, default=0.0, metavar="S",
+                    help="diagnostic: feed every method the gyroscope moved by S samples "
+                         "(linear through the previous sample; protocol: 0)")
     args = ap.parse_args(argv)
 
     if not args.data.is_dir():
@@ -354,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
 
     started = time.perf_counter()
     try:
-        rows = run_bench(args.data, paths, methods, args.ref_delay_ms / 1000.0)
+        rows = run_bench(args.data, paths, methods, args.ref_delay_ms / 1000.0, args.gyro_shift)
     except ValueError as exc:  # a trial strapdown.load rejects: its message names file and field
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -363,7 +381,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.data}; RMSE in degrees, mean over trials; 6-D rows scored on inclination only; "
           "worst = largest per-trial total RMSE (inclination for 6-D)"
           + (f"; DIAGNOSTIC: reference delayed by {args.ref_delay_ms:g} ms (not the protocol)"
-             if args.ref_delay_ms else ""))
+             if args.ref_delay_ms else "")
+          + (f"; DIAGNOSTIC: gyroscope moved by {args.gyro_shift:g} samples (not the protocol)"
+             if args.gyro_shift else ""))
     print(table(rows, methods))
     print("\nrows:")
     for m in methods:
