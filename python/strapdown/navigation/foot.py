@@ -73,6 +73,13 @@ def _from_rest(acc: np.ndarray, gyr: np.ndarray, rest: slice, s: FootSettings
     return acc0, bg0, g
 
 
+def _without_rest(acc: np.ndarray, s: FootSettings) -> tuple[np.ndarray, np.ndarray, float]:
+    """The start when there is no rest to measure: the tilt from the mean specific force of
+    ``acc`` (the first samples; a moving foot makes it rough), gyro bias 0 and g nominal
+    unless ``s.g`` is given. Batch and live tracker must assume the same."""
+    return np.mean(acc, axis=0), np.zeros(3), G0 if s.g is None else s.g
+
+
 def _tilt_quat(acc_mean: np.ndarray, yaw: float = 0.0) -> np.ndarray:
     ax, ay, az = acc_mean
     roll = math.atan2(ay, az)
@@ -129,9 +136,7 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
     if rest is None:
         finite = fin.nonzero()[0]
         first = finite[finite < finite[0] + max(1, _samples_within(t, finite[0], 0.1))]
-        acc0 = np.mean(acc[first], axis=0)
-        bg0 = np.zeros(3)
-        g = G0 if s.g is None else s.g
+        acc0, bg0, g = _without_rest(acc[first], s)
         first_zv = int(np.flatnonzero(zv)[0]) if zv.any() else len(t)
         flags_extra[:first_zv] |= FLAG_NO_REST
         warnings.warn(f"{src}: no rest at the start (first zero-velocity sample "

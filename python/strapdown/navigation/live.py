@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import _core
 from ..trajectory import FLAG_NO_REST, Trajectory
-from .foot import _from_rest, _samples_within, _tilt_quat
+from .foot import _from_rest, _samples_within, _tilt_quat, _without_rest
 from .settings import G0, FootSettings, NavigationWarning
 
 # A rest must start this soon after the first sample to initialise from it (as the batch).
@@ -291,9 +291,7 @@ class FootTracker:
             early = fin & (t - t[0] < _REST_START_S)
             if not fin.any():
                 return  # nothing finite yet to take the tilt from: keep waiting
-            acc0 = np.mean(acc[early if early.any() else fin], axis=0)
-            bg0 = np.zeros(3)
-            g = G0 if s.g is None else s.g
+            acc0, bg0, g = _without_rest(acc[early if early.any() else fin], s)
             self._no_rest = True
             warnings.warn(f"FootTracker: no rest at the start (none within "
                           f"{_REST_START_S} s); tilt from the first samples, gyro bias 0, "
