@@ -11,37 +11,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import strapdown as sd
+from _orient import M_ENU, G, angle, constant_rate, rot, tilt_error, wxyz
 from strapdown import orientation as so
 
-G = 9.81
-DIP = np.radians(64.0)
-M_ENU = 49.0 * np.array([0.0, np.cos(DIP), -np.sin(DIP)])  # µT, north and down
 DOC = Path(__file__).resolve().parents[1] / "docs" / "orientation_filter.md"
-
-
-def wxyz(r: Rotation) -> np.ndarray:
-    return r.as_quat(scalar_first=True)
-
-
-def rot(q) -> Rotation:
-    return Rotation.from_quat(np.asarray(q), scalar_first=True)
-
-
-def angle(a, b) -> np.ndarray:
-    return (rot(a).inv() * rot(b)).magnitude()
-
-
-def tilt_error(a, b) -> np.ndarray:
-    ua, ub = rot(a).inv().apply([0, 0, 1]), rot(b).inv().apply([0, 0, 1])
-    return np.arctan2(np.linalg.norm(np.cross(ua, ub), axis=-1), np.sum(ua * ub, axis=-1))
-
-
-def constant_rate(q0: Rotation, w, dt: float, n: int):
-    """Truth and perfect gyr, acc, mag for a constant body rate ``w`` (rad/s) from ``q0``:
-    the closed form ``q(t) = q0 ⊗ exp(w t)``."""
-    w = np.asarray(w, dtype=float)
-    truth = q0 * Rotation.from_rotvec(np.arange(n)[:, None] * dt * w)
-    return truth, np.tile(w, (n, 1)), truth.inv().apply([0, 0, G]), truth.inv().apply(M_ENU)
 
 
 def noisy(n: int, seed: int):

@@ -17,28 +17,19 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import strapdown as sd
+from _orient import M_ENU, G, angle, rot, tilt_error
 from strapdown import orientation as so
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 BROAD = DATA / "broad"
 
-G = 9.81
-DIP = np.radians(64.0)
-M_ENU = 49.0 * np.array([0.0, np.cos(DIP), -np.sin(DIP)])  # north and down, µT
-
-
-def rot(q_wxyz) -> Rotation:
-    return Rotation.from_quat(np.asarray(q_wxyz), scalar_first=True)
-
 
 def angle_deg(a, b) -> np.ndarray:
-    return np.degrees((rot(a).inv() * rot(b)).magnitude())
+    return np.degrees(angle(a, b))
 
 
 def incl_deg(a, b) -> np.ndarray:
-    ua, ub = rot(a).inv().apply([0, 0, 1]), rot(b).inv().apply([0, 0, 1])
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(ua, ub), axis=-1),
-                                 np.sum(ua * ub, axis=-1)))
+    return np.degrees(tilt_error(a, b))
 
 
 def heading_deg(a, b) -> np.ndarray:

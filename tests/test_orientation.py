@@ -14,54 +14,14 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import strapdown as sd
+from _orient import G, angle, constant_rate, rot, sensors, tilt_error, wxyz
 from strapdown import orientation as so
 from strapdown.rotations import convert_orientation
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 BROAD = DATA / "broad"
 
-G = 9.81
-DIP = np.radians(64.0)
-M_ENU = 49.0 * np.array([0.0, np.cos(DIP), -np.sin(DIP)])  # north and down, µT
 FILTERS = ["seed-kf", "complementary", "madgwick", "mahony", "hybrid"]
-
-
-def wxyz(r: Rotation) -> np.ndarray:
-    return r.as_quat(scalar_first=True)
-
-
-def rot(q_wxyz) -> Rotation:
-    return Rotation.from_quat(np.asarray(q_wxyz), scalar_first=True)
-
-
-def angle(a, b) -> np.ndarray:
-    """Rotation angle between orientations (rad), via scipy (accurate near zero)."""
-    return (rot(a).inv() * rot(b)).magnitude()
-
-
-def tilt_error(a, b) -> np.ndarray:
-    """Angle between the up directions the two orientations see (heading-free), rad."""
-    ua, ub = rot(a).inv().apply([0, 0, 1]), rot(b).inv().apply([0, 0, 1])
-    return np.arctan2(np.linalg.norm(np.cross(ua, ub), axis=-1), np.sum(ua * ub, axis=-1))
-
-
-def sensors(truth: Rotation, noise: float = 0.0, seed: int = 0):
-    """Accelerometer and magnetometer seen through ``truth`` (sensor → ENU)."""
-    rng = np.random.default_rng(seed)
-    acc = truth.inv().apply([0.0, 0.0, G])
-    mag = truth.inv().apply(M_ENU)
-    if noise:
-        acc = acc + rng.normal(scale=noise * G, size=acc.shape)
-        mag = mag + rng.normal(scale=noise * 49.0, size=mag.shape)
-    return acc, mag
-
-
-def constant_rate(q0: Rotation, w, dt: float, n: int):
-    """Truth, gyr, acc, mag for a constant body rate ``w`` rad/s from ``q0``."""
-    w = np.asarray(w, dtype=float)
-    truth = q0 * Rotation.from_rotvec(np.arange(n)[:, None] * dt * w)
-    acc, mag = sensors(truth)
-    return truth, np.tile(w, (n, 1)), acc, mag
 
 
 # --- eq 3.33 ------------------------------------------------------------------------------
