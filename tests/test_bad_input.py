@@ -35,27 +35,32 @@ def _read_warns(path, pattern: str):
     return out, [str(w.message) for w in rec if issubclass(w.category, RepairWarning)]
 
 
+def _read_error(path) -> ReadError:
+    """The ReadError that reading ``path`` as strapdown CSV raises (the test fails if it reads)."""
+    with pytest.raises(ReadError) as e:
+        sdcsv.read(path)
+    return e.value
+
+
 # ------------------------------------------------------------------ rejected
 
 
 def test_missing_column(tmp_path):
     p = _write(tmp_path / "walk.csv", _rows(), header=HEADER.rsplit(",", 1)[0])
-    with pytest.raises(ReadError) as e:
-        sdcsv.read(p)
-    msg = str(e.value)
+    err = _read_error(p)
+    msg = str(err)
     assert "walk.csv" in msg and "acc_z" in msg and "line 2" in msg  # header after 1 comment
-    assert e.value.line == 2
+    assert err.line == 2
 
 
 def test_unknown_unit(tmp_path):
     p = _write(tmp_path / "walk.csv", _rows(), header=HEADER.replace("gyr_y (rad/s)",
                                                                      "gyr_y (furlong/s)"))
-    with pytest.raises(ReadError) as e:
-        sdcsv.read(p)
-    msg = str(e.value)
+    err = _read_error(p)
+    msg = str(err)
     assert "walk.csv" in msg and "gyr_y (furlong/s)" in msg and "'furlong/s'" in msg
     assert "deg/s" in msg and "rad/s" in msg  # the accepted units are listed
-    assert e.value.column == "gyr_y (furlong/s)"
+    assert err.column == "gyr_y (furlong/s)"
 
 
 def test_missing_unit(tmp_path):
@@ -77,21 +82,19 @@ def test_empty_file(tmp_path, content):
 def test_header_only(tmp_path):
     p = tmp_path / "head.csv"
     p.write_text("# strapdown-csv 1\n# sensor: BNO055\n" + HEADER + "\n")
-    with pytest.raises(ReadError) as e:
-        sdcsv.read(p)
-    assert "head.csv" in str(e.value) and "header only" in str(e.value) and e.value.line == 3
+    err = _read_error(p)
+    assert "head.csv" in str(err) and "header only" in str(err) and err.line == 3
 
 
 def test_text_in_number_field(tmp_path):
     rows = _rows(60)
     rows[54][5] = "abc"  # file line 57: 1 comment + header + 54 rows before it
     p = _write(tmp_path / "walk.csv", rows)
-    with pytest.raises(ReadError) as e:
-        sdcsv.read(p)
-    msg = str(e.value)
+    err = _read_error(p)
+    msg = str(err)
     assert "walk.csv" in msg and "line 57" in msg and "acc_y" in msg
     assert "'abc' is not a number" in msg
-    assert (e.value.line, e.value.column) == (57, "acc_y")
+    assert (err.line, err.column) == (57, "acc_y")
 
 
 def test_wrong_field_count_mid_file(tmp_path):
@@ -108,12 +111,11 @@ def test_clock_jump_backwards(tmp_path):
     for i in range(200, 300):  # the logger's clock restarts at 0 after 2 s
         rows[i][0] = (i - 200) / 100.0
     p = _write(tmp_path / "walk.csv", rows)
-    with pytest.raises(ReadError) as e:
-        sdcsv.read(p)
-    msg = str(e.value)
+    err = _read_error(p)
+    msg = str(err)
     assert "walk.csv" in msg and "sample 200" in msg and "line 203" in msg
     assert "clock reset" in msg
-    assert e.value.sample == 200
+    assert err.sample == 200
 
 
 def test_non_finite_timestamp(tmp_path):
