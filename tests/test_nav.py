@@ -16,6 +16,14 @@ from strapdown.trajectory import FLAG_GAP, FLAG_HELD, FLAG_NO_REST, FLAG_UNAIDED
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason=f"shared datasets not found at {DATA}")
 
+
+def _load_quiet(path: Path) -> sd.Recording:
+    """A shared dataset file, its readers' repair warnings silenced (tested elsewhere)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return sd.load(path)
+
+
 WALK = square_walk()  # 32 strides of 1.2 m round a 9.6 m square, 35 s
 DIST = 32 * 1.2
 WALK_REC = sd.simulate(WALK, "ideal", 200.0, seed=1)
@@ -229,9 +237,7 @@ def test_pyshoe_trial_beats_the_authors_tuned_shoe_on_a_walk():
 
 @needs_data
 def test_xio_short_loop_closes_better_than_published():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        rec = sd.load(DATA / "xio_gait" / "ngimu" / "short_walk.csv")
+    rec = _load_quiet(DATA / "xio_gait" / "ngimu" / "short_walk.csv")
     tr = sd.track(rec)
     assert np.linalg.norm(tr.pos[-1] - tr.pos[0]) < 0.082  # x-io's published figure
     assert 20 < tr.distance() < 30
@@ -294,9 +300,7 @@ def test_heuristic_drift_elimination_snaps_a_square_walk(yaw_drift):
 def test_stairs_keep_their_height_with_the_level_floor_aid():
     # x-io's stairs-and-corridor walk climbs one storey (about 3 m; the file has no truth):
     # the level-floor aid must leave stair strides alone.
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        rec = sd.load(DATA / "xio_gait" / "x-imu" / "stairsAndCorridor_CalInertialAndMag.csv")
+    rec = _load_quiet(DATA / "xio_gait" / "x-imu" / "stairsAndCorridor_CalInertialAndMag.csv")
     tr = sd.track(rec)
     assert 2.4 < tr.pos[-1, 2] - tr.pos[0, 2] < 3.6
 
@@ -306,9 +310,7 @@ def test_a_missed_running_stance_is_recovered_from_the_stride_period():
     # PyShoe trial 2017-11-27-11-13-41 (fast walk, 80 ms stances): the adaptive rule misses
     # the stance at 2.26-2.30 s, leaving two strides unaided; the stride-period search finds
     # it where the authors' own per-trial-tuned labels have a stance too.
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        rec = sd.load(DATA / "pyshoe_vicon" / "2017-11-27-11-13-41.mat")
+    rec = _load_quiet(DATA / "pyshoe_vicon" / "2017-11-27-11-13-41.mat")
     on, _ = nv.detect_zero_velocity(rec, nv.DetectorSettings())
     off, _ = nv.detect_zero_velocity(rec, nv.DetectorSettings(recover_gap=0.0))
     assert not (off & ~on).any()  # recovery only adds
