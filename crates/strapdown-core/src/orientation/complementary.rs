@@ -11,7 +11,8 @@
 //! orientation with time constant τ, the same in seconds whatever the sample rate. Applying the
 //! fraction `k` of a rotation is the slerp of the prediction towards the corrected orientation.
 
-use super::common::{sane_dt, unit, unit_mag, GyroHold, Init, OrientationFilter};
+use super::baseline::{Baseline, Started};
+use super::common::{unit, unit_mag, Init};
 use crate::quat::{cross, dot, from_rotvec, integrate, mul, norm3, normalize, rotate, Quat, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,16 +37,14 @@ impl Default for ComplementaryParams {
 #[derive(Clone, Debug)]
 pub struct Complementary {
     pub params: ComplementaryParams,
-    q: Option<Quat>,
-    gyro: GyroHold,
+    started: Started,
 }
 
 impl Complementary {
     pub fn new(params: ComplementaryParams) -> Self {
         Complementary {
             params,
-            q: None,
-            gyro: GyroHold::default(),
+            started: Started::default(),
         }
     }
 }
@@ -81,26 +80,24 @@ pub fn correct_heading(q: &Quat, m: &Vec3, k: f64) -> Quat {
     normalize(&mul(&from_rotvec(&[0.0, 0.0, k * err]), q))
 }
 
-impl OrientationFilter for Complementary {
-    fn update(&mut self, gyr: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Option<Quat> {
-        let Some(q) = self.q else {
-            self.q = self.params.init.initial(acc, mag);
-            return self.q;
-        };
-        let dt = sane_dt(dt);
-        let mut q = integrate(&q, &self.gyro.filter(gyr), dt);
+impl Baseline for Complementary {
+    fn started(&self) -> &Started {
+        &self.started
+    }
+
+    fn started_mut(&mut self) -> (&mut Started, Init) {
+        (&mut self.started, self.params.init)
+    }
+
+    fn step(&mut self, q: &Quat, gyr: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Quat {
+        let mut q = integrate(q, gyr, dt);
         if let Some(a) = unit(acc) {
             q = correct_inclination(&q, &a, dt / (self.params.tau_acc_s + dt));
             if let Some(m) = unit_mag(mag) {
                 q = correct_heading(&q, &m, dt / (self.params.tau_mag_s + dt));
             }
         }
-        self.q = Some(q);
-        self.q
-    }
-
-    fn quat(&self) -> Option<Quat> {
-        self.q
+        q
     }
 }
 

@@ -44,7 +44,8 @@ mod bias_model;
 mod mag_gate;
 mod rest;
 
-use super::common::{sane_dt, unit, unit_mag, GyroHold, Init, OrientationFilter};
+use super::baseline::{Baseline, Started};
+use super::common::{unit, unit_mag, Init};
 use super::complementary::{correct_heading, correct_inclination};
 use crate::quat::{
     conj, integrate, mul, norm3, rotate, rotate_inv, to_matrix, to_rotvec, Quat, Vec3,
@@ -161,9 +162,8 @@ struct State {
 #[derive(Clone, Debug)]
 pub struct Hybrid {
     pub params: HybridParams,
-    q: Option<Quat>,
+    started: Started,
     bias: Vec3,
-    gyro: GyroHold,
     st: Box<State>,
     at_rest: bool,
     mag_rejected: bool,
@@ -174,9 +174,8 @@ impl Hybrid {
         let v = params.bias_init * params.bias_init;
         Hybrid {
             params,
-            q: None,
+            started: Started::default(),
             bias: [0.0; 3],
-            gyro: GyroHold::default(),
             st: Box::new(State {
                 p: [[v, 0.0, 0.0], [0.0, v, 0.0], [0.0, 0.0, v]],
                 acc_lp: None,
@@ -272,26 +271,30 @@ impl Hybrid {
     }
 }
 
-impl OrientationFilter for Hybrid {
-    fn update(&mut self, gyr: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Option<Quat> {
-        let Some(q) = self.q else {
-            self.q = self.params.init.initial(acc, mag);
-            if let (Some(q0), Some(_)) = (self.q, unit(acc)) {
-                self.st.acc_lp = Some(rotate(&q0, acc));
-            }
-            return self.q;
-        };
+impl Baseline for Hybrid {
+    fn started(&self) -> &Started {
+        &self.started
+    }
+
+    fn started_mut(&mut self) -> (&mut Started, Init) {
+        (&mut self.started, self.params.init)
+    }
+
+    fn on_start(&mut self, q0: &Quat, acc: &Vec3) {
+        if unit(acc).is_some() {
+            self.st.acc_lp = Some(rotate(q0, acc));
+        }
+    }
+
+    fn step(&mut self, q: &Quat, g: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Quat {
         let pr = self.params;
-        let dt = sane_dt(dt);
-        let g = self.gyro.filter(gyr);
         let b = self.bias;
         let w = [g[0] - b[0], g[1] - b[1], g[2] - b[2]];
-        let pred = integrate(&q, &w, dt);
+        let pred = integrate(q, &w, dt);
         self.at_rest = false;
         self.mag_rejected = false;
         if dt == 0.0 {
-            self.q = Some(pred);
-            return self.q;
+            return pred;
         }
         let estimate_bias = pr.bias_init > 0.0;
         if estimate_bias {
@@ -305,7 +308,7 @@ impl OrientationFilter for Hybrid {
         }
         let acc_ok = unit(acc).is_some();
         if estimate_bias && pr.rest_bias_noise > 0.0 {
-            if let Some(rate) = self.st.rest.step(&pr, &g, acc_ok.then_some(acc), dt) {
+            if let Some(rate) = self.st.rest.step(&pr, g, acc_ok.then_some(acc), dt) {
                 self.at_rest = true;
                 // 1σ per `rest_tau_s` of low-passed samples, as white noise per sample.
                 let r = pr.rest_bias_noise * pr.rest_bias_noise * pr.rest_tau_s / dt;
@@ -393,12 +396,7 @@ impl OrientationFilter for Hybrid {
                 self.st.model.correct_up(k, &c);
             }
         }
-        self.q = Some(q);
-        self.q
-    }
-
-    fn quat(&self) -> Option<Quat> {
-        self.q
+        q
     }
 }
 
@@ -407,7 +405,7 @@ mod tests {
     use super::super::common::testutil::{
         angle, constant_rate, tilt_angle, worst_on_constant_rate,
     };
-    use super::super::common::{run_batch, Timing};
+    use super::super::common::{run_batch, OrientationFilter, Timing};
     use super::*;
     use crate::quat::{from_rotvec, normalize, rotate_inv};
 

@@ -23,7 +23,8 @@
 //! sample of rotation plus one normalised gradient step); this is kept to stay the reference
 //! algorithm.
 
-use super::common::{sane_dt, unit, unit_mag, GyroHold, Init, OrientationFilter};
+use super::baseline::{Baseline, Started};
+use super::common::{unit, unit_mag, Init};
 use crate::quat::{mul, rotate, Quat, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,16 +46,14 @@ impl Default for MadgwickParams {
 #[derive(Clone, Debug)]
 pub struct Madgwick {
     pub params: MadgwickParams,
-    q: Option<Quat>,
-    gyro: GyroHold,
+    started: Started,
 }
 
 impl Madgwick {
     pub fn new(params: MadgwickParams) -> Self {
         Madgwick {
             params,
-            q: None,
-            gyro: GyroHold::default(),
+            started: Started::default(),
         }
     }
 }
@@ -122,29 +121,18 @@ pub fn madgwick_step(
     ])
 }
 
-impl OrientationFilter for Madgwick {
-    fn update(&mut self, gyr: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Option<Quat> {
-        let Some(q) = self.q else {
-            self.q = self.params.init.initial(acc, mag);
-            return self.q;
-        };
-        let gyr = self.gyro.filter(gyr);
-        let a = unit(acc);
-        let m = unit_mag(mag);
-        let q = madgwick_step(
-            &q,
-            &gyr,
-            a.as_ref(),
-            m.as_ref(),
-            self.params.beta,
-            sane_dt(dt),
-        );
-        self.q = Some(q);
-        self.q
+impl Baseline for Madgwick {
+    fn started(&self) -> &Started {
+        &self.started
     }
 
-    fn quat(&self) -> Option<Quat> {
-        self.q
+    fn started_mut(&mut self) -> (&mut Started, Init) {
+        (&mut self.started, self.params.init)
+    }
+
+    fn step(&mut self, q: &Quat, gyr: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Quat {
+        let (a, m) = (unit(acc), unit_mag(mag));
+        madgwick_step(q, gyr, a.as_ref(), m.as_ref(), self.params.beta, dt)
     }
 }
 

@@ -11,7 +11,8 @@
 //! sample, which lags by one sample: with perfect data it sits about `|ω| dt` off the truth, and
 //! the integral then mistakes that lag for a bias. Splitting removes both.)
 
-use super::common::{sane_dt, unit, unit_mag, GyroHold, Init, OrientationFilter};
+use super::baseline::{Baseline, Started};
+use super::common::{unit, unit_mag, Init};
 use crate::quat::{cross, gravity_up_in_sensor, integrate, rotate, rotate_inv, Quat, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,18 +37,16 @@ impl Default for MahonyParams {
 #[derive(Clone, Debug)]
 pub struct Mahony {
     pub params: MahonyParams,
-    q: Option<Quat>,
+    started: Started,
     integral: Vec3,
-    gyro: GyroHold,
 }
 
 impl Mahony {
     pub fn new(params: MahonyParams) -> Self {
         Mahony {
             params,
-            q: None,
+            started: Started::default(),
             integral: [0.0; 3],
-            gyro: GyroHold::default(),
         }
     }
 
@@ -57,16 +56,18 @@ impl Mahony {
     }
 }
 
-impl OrientationFilter for Mahony {
-    fn update(&mut self, gyr: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Option<Quat> {
-        let Some(q) = self.q else {
-            self.q = self.params.init.initial(acc, mag);
-            return self.q;
-        };
-        let dt = sane_dt(dt);
-        let g = self.gyro.filter(gyr);
+impl Baseline for Mahony {
+    fn started(&self) -> &Started {
+        &self.started
+    }
+
+    fn started_mut(&mut self) -> (&mut Started, Init) {
+        (&mut self.started, self.params.init)
+    }
+
+    fn step(&mut self, q: &Quat, g: &Vec3, acc: &Vec3, mag: Option<&Vec3>, dt: f64) -> Quat {
         let b = self.integral;
-        let mut q = integrate(&q, &[g[0] + b[0], g[1] + b[1], g[2] + b[2]], dt);
+        let mut q = integrate(q, &[g[0] + b[0], g[1] + b[1], g[2] + b[2]], dt);
         if let Some(a) = unit(acc) {
             let mut e = cross(&a, &gravity_up_in_sensor(&q));
             if let Some(m) = unit_mag(mag) {
@@ -85,12 +86,7 @@ impl OrientationFilter for Mahony {
             }
             q = integrate(&q, &[kp * e[0], kp * e[1], kp * e[2]], dt);
         }
-        self.q = Some(q);
-        self.q
-    }
-
-    fn quat(&self) -> Option<Quat> {
-        self.q
+        q
     }
 }
 

@@ -8,6 +8,7 @@
 //! hand-stepped run give identical numbers. Output is the sensor → ENU quaternion `[w, x, y, z]`.
 //! [`Filter`] is the closed set of methods, for callers that choose one at run time.
 
+mod baseline;
 pub mod common;
 pub mod complementary;
 pub mod hybrid;
