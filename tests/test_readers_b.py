@@ -36,6 +36,17 @@ def _timed_load(path: Path) -> tuple[Recording, float]:
         return rec, time.perf_counter() - t0
 
 
+def _loads_on_one_time_base(path: Path, fmt: str, rate_hz: tuple[float, float]) -> Recording:
+    """Loads as ``fmt`` without a repair in under 1 s, with strictly increasing times at a
+    rate (Hz) strictly between ``rate_hz``."""
+    rec, seconds = _timed_load(path)
+    assert rec.meta["format"] == fmt
+    assert seconds < 1.0
+    assert np.all(np.diff(rec.t) > 0)
+    assert rate_hz[0] < rec.rate < rate_hz[1]
+    return rec
+
+
 def _quietest_window(rec: Recording, seconds: float = 1.0) -> slice:
     n = max(int(round(seconds * rec.rate)), 2)
     g = np.convolve(np.linalg.norm(rec.gyr, axis=1), np.ones(n) / n, mode="valid")
@@ -67,11 +78,7 @@ def _raw_lines(path: Path, prefix: str, sep: str = ";") -> list[list[str]]:
 @need_ipin
 @pytest.mark.parametrize("path", IPIN, ids=lambda p: p.stem)
 def test_ipin_loads_in_si_on_one_time_base(path):
-    rec, seconds = _timed_load(path)
-    assert rec.meta["format"] == "ipin"
-    assert seconds < 1.0
-    assert np.all(np.diff(rec.t) > 0)
-    assert 45.0 < rec.rate < 105.0
+    rec = _loads_on_one_time_base(path, "ipin", (45.0, 105.0))
     assert rec.valid.all()
     rest = _quietest_window(rec)
     assert np.linalg.norm(rec.gyr[rest], axis=1).mean() < 0.1  # the walks start standing
@@ -141,11 +148,7 @@ def test_ipin_values_are_the_files_accelerometer_readings():
 @need_ms
 @pytest.mark.parametrize("path", MS, ids=lambda p: f"{p.parent.name}-{p.stem[-6:]}")
 def test_msindoor_loads_in_si_on_one_time_base(path):
-    rec, seconds = _timed_load(path)
-    assert rec.meta["format"] == "msindoor"
-    assert seconds < 1.0
-    assert np.all(np.diff(rec.t) > 0)
-    assert 45.0 < rec.rate < 55.0
+    rec = _loads_on_one_time_base(path, "msindoor", (45.0, 55.0))
     header = dict(kv.split(":", 1) for ln in _raw_lines(path, "#\t", "\t") for kv in ln[1:]
                   if ":" in kv)
     assert abs(rec.t[0] - int(header["startTime"]) / 1000.0) < 1.0  # Unix seconds
