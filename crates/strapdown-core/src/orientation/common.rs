@@ -290,6 +290,20 @@ pub(crate) mod testutil {
             .fold(0.0, f64::max)
     }
 
+    /// The bias-learning case of the filters that estimate a gyroscope offset: a 300 s
+    /// constant turn at 100 Hz with the offset [`GYRO_BIAS`] added to every gyro sample.
+    /// Returns `(q0, truth, gyr, acc, mag)`.
+    pub(crate) fn biased_turn() -> (Quat, Vec<Quat>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>) {
+        let q0 = crate::quat::normalize(&[0.9, 0.1, 0.3, -0.2]);
+        let (truth, g, a, m) = constant_rate(q0, [0.1, 0.2, -0.3], 0.01, 30000);
+        let b = GYRO_BIAS;
+        let g = g.iter().map(|w| [w[0] + b[0], w[1] + b[1], w[2] + b[2]]);
+        (q0, truth, g.collect(), a, m)
+    }
+
+    /// rad/s, see [`biased_turn`].
+    pub(crate) const GYRO_BIAS: Vec3 = [0.02, -0.01, 0.015];
+
     pub(crate) fn field() -> Vec3 {
         crate::tilt::tests::earth_field(64.0, 49.0)
     }

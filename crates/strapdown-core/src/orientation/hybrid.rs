@@ -403,7 +403,7 @@ impl Baseline for Hybrid {
 #[cfg(test)]
 mod tests {
     use super::super::common::testutil::{
-        angle, constant_rate, tilt_angle, worst_on_constant_rate,
+        angle, biased_turn, constant_rate, tilt_angle, worst_on_constant_rate, GYRO_BIAS,
     };
     use super::super::common::{run_batch, OrientationFilter, Timing};
     use super::*;
@@ -417,13 +417,8 @@ mod tests {
 
     #[test]
     fn learns_a_gyro_bias_9d_and_tilt_axes_6d() {
-        let q0 = normalize(&[0.9, 0.1, 0.3, -0.2]);
-        let (truth, g, a, m) = constant_rate(q0, [0.1, 0.2, -0.3], 0.01, 30000);
-        let bias = [0.02, -0.01, 0.015];
-        let g: Vec<Vec3> = g
-            .iter()
-            .map(|w| [w[0] + bias[0], w[1] + bias[1], w[2] + bias[2]])
-            .collect();
+        let (q0, truth, g, a, m) = biased_turn();
+        let bias = GYRO_BIAS;
         let wrong = mul(&from_rotvec(&[0.3, -0.2, 0.1]), &q0);
         // The bias settles more slowly the longer τ_a: 2 s keeps the test to 300 s (measured
         // at the end: 1.2e-4 rad, bias within 2.3e-5 rad/s in 9-D; 9e-5 rad tilt, 2.3e-5 rad/s

@@ -92,10 +92,10 @@ impl Baseline for Mahony {
 
 #[cfg(test)]
 mod tests {
-    use super::super::common::testutil::{angle, constant_rate, worst_on_constant_rate};
+    use super::super::common::testutil::{angle, biased_turn, worst_on_constant_rate, GYRO_BIAS};
     use super::super::common::{run_batch, Timing};
     use super::*;
-    use crate::quat::{dot, from_rotvec, mul, normalize};
+    use crate::quat::{dot, from_rotvec, mul};
 
     #[test]
     fn perfect_data_tracks_truth() {
@@ -105,13 +105,8 @@ mod tests {
 
     #[test]
     fn estimates_gyro_bias_and_converges_from_wrong_start() {
-        let q0 = normalize(&[0.9, 0.1, 0.3, -0.2]);
-        let (truth, g, a, m) = constant_rate(q0, [0.1, 0.2, -0.3], 0.01, 30000);
-        let bias = [0.02, -0.01, 0.015];
-        let g: Vec<Vec3> = g
-            .iter()
-            .map(|w| [w[0] + bias[0], w[1] + bias[1], w[2] + bias[2]])
-            .collect();
+        let (q0, truth, g, a, m) = biased_turn();
+        let bias = GYRO_BIAS;
         let wrong = mul(&from_rotvec(&[0.8, -0.5, 0.3]), &q0);
         let mut f = Mahony::new(MahonyParams {
             kp: 1.0,

@@ -94,6 +94,29 @@ fn run(q0: &Quat, w: &Vec3, bias: &Vec3, with_mag: bool, secs: f64) -> (Mekf, f6
     (f, rest as f64 / 200.0)
 }
 
+/// The learnt bias within 0.05 °/s of `bias` on every axis.
+fn assert_learnt(f: &Mekf, bias: &Vec3, what: &str) {
+    let (b, d) = (f.gyro_bias(), std::f64::consts::PI / 180.0);
+    for i in 0..3 {
+        assert!(
+            (b[i] - bias[i]).abs() < 0.05 * d,
+            "{what}axis {i}: {} vs {} °/s",
+            b[i] / d,
+            bias[i] / d
+        );
+    }
+}
+
+/// No bias learnt: under 0.3 °/s in all.
+fn assert_no_bias(f: &Mekf) {
+    let (b, d) = (f.gyro_bias(), std::f64::consts::PI / 180.0);
+    assert!(
+        crate::quat::norm3(&b) < 0.3 * d,
+        "bias {:?} °/s",
+        b.map(|x| x / d)
+    );
+}
+
 #[test]
 fn large_gyro_offset_at_rest_is_learnt_6d_and_9d() {
     // A hobby gyro's 1.2/−1.5/0.9 °/s offset: beyond the prior's 3σ, but the accelerometer
@@ -106,15 +129,7 @@ fn large_gyro_offset_at_rest_is_learnt_6d_and_9d() {
     ] {
         for with_mag in [false, true] {
             let (f, rest) = run(&q0, &[0.0; 3], &bias, with_mag, 10.0);
-            let b = f.gyro_bias();
-            for i in 0..3 {
-                assert!(
-                    (b[i] - bias[i]).abs() < 0.05 * d,
-                    "mag {with_mag} axis {i}: {} vs {} °/s",
-                    b[i] / d,
-                    bias[i] / d
-                );
-            }
+            assert_learnt(&f, &bias, &format!("mag {with_mag} "));
             assert!(rest > 0.99, "rest fraction {rest}");
         }
     }
@@ -129,12 +144,7 @@ fn slow_steady_tilting_turn_is_not_taken_for_a_bias() {
     for with_mag in [false, true] {
         let (f, rest) = run(&q0, &[1.0 * d, 0.0, 0.0], &[0.0; 3], with_mag, 10.0);
         assert!(rest == 0.0, "rest fraction {rest}");
-        let b = f.gyro_bias();
-        assert!(
-            crate::quat::norm3(&b) < 0.3 * d,
-            "bias {:?} °/s",
-            b.map(|x| x / d)
-        );
+        assert_no_bias(&f);
     }
 }
 
@@ -149,15 +159,7 @@ fn offset_about_gravity_is_learnt_in_9d_from_the_still_field() {
         crate::quat::from_rotvec(&[0.0, 0.0, 2.0]),
     ] {
         let (f, rest) = run(&q0, &[0.0; 3], &bias, true, 15.0);
-        let b = f.gyro_bias();
-        for i in 0..3 {
-            assert!(
-                (b[i] - bias[i]).abs() < 0.05 * d,
-                "axis {i}: {} vs {} °/s",
-                b[i] / d,
-                bias[i] / d
-            );
-        }
+        assert_learnt(&f, &bias, "");
         // The proof needs the claimed turn past twice the heading tolerance (12° at the
         // default 6°): rest from about 13 s on.
         assert!(rest > 0.75, "rest fraction over the last 2 s {rest}");
@@ -172,10 +174,5 @@ fn steady_turn_about_the_vertical_is_not_rest_in_9d() {
     let w = crate::quat::rotate_inv(&q0, &[0.0, 0.0, 1.0 * d]);
     let (f, rest) = run(&q0, &w, &[0.0; 3], true, 20.0);
     assert!(rest == 0.0, "rest fraction {rest}");
-    let b = f.gyro_bias();
-    assert!(
-        crate::quat::norm3(&b) < 0.3 * d,
-        "bias {:?} °/s",
-        b.map(|x| x / d)
-    );
+    assert_no_bias(&f);
 }
