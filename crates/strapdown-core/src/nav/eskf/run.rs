@@ -14,12 +14,27 @@ pub fn run(
     mag: Option<&[Vec3]>,
     zupt_sigma: &[f64],
 ) -> Vec<InsSample> {
+    drive(ins, dt, gyr, acc, mag, zupt_sigma, |_, _| {})
+}
+
+/// The sample loop of [`run`] and [`run_with_fixes`]: `after_step(ins, k)` runs after sample
+/// `k`'s step, before its output is taken.
+fn drive(
+    ins: &mut FootIns,
+    dt: &[f64],
+    gyr: &[Vec3],
+    acc: &[Vec3],
+    mag: Option<&[Vec3]>,
+    zupt_sigma: &[f64],
+    mut after_step: impl FnMut(&mut FootIns, usize),
+) -> Vec<InsSample> {
     let n = gyr.len();
     let mut out = Vec::with_capacity(n);
     for k in 0..n {
         let m = mag.map(|m| &m[k]);
         let d = if k == 0 { 0.0 } else { dt[k] };
         let flags = ins.step(&gyr[k], &acc[k], m, d, zupt_sigma[k]);
+        after_step(ins, k);
         out.push(ins.sample(flags));
     }
     out
@@ -39,15 +54,10 @@ pub fn run_with_fixes(
     fixes: &[PositionFix],
     gate: &FixGate,
 ) -> (Vec<InsSample>, Vec<FixResult>) {
-    let n = gyr.len();
-    let mut out = Vec::with_capacity(n);
     let mut results = vec![FixResult::SKIPPED; fixes.len()];
     let mut next = 0;
     let mut rejects = 0usize;
-    for k in 0..n {
-        let m = mag.map(|m| &m[k]);
-        let d = if k == 0 { 0.0 } else { dt[k] };
-        let flags = ins.step(&gyr[k], &acc[k], m, d, zupt_sigma[k]);
+    let out = drive(ins, dt, gyr, acc, mag, zupt_sigma, |ins, k| {
         while next < fixes.len() && fixes[next].index <= k {
             let f = &fixes[next];
             if f.index == k {
@@ -55,7 +65,6 @@ pub fn run_with_fixes(
             }
             next += 1;
         }
-        out.push(ins.sample(flags));
-    }
+    });
     (out, results)
 }
