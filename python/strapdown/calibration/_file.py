@@ -69,6 +69,29 @@ class Calibration:
                 "quality": _jsonable(q), "notes": list(res.notes)}
         return out
 
+    @classmethod
+    def combine(cls, calibrations: list[Calibration],
+                names: list[str] | None = None) -> Calibration:
+        """One calibration holding the sensors of each of ``calibrations`` (e.g. the
+        accelerometer, gyroscope and magnetometer files ``strapdown calibrate`` writes one by
+        one); ``names`` (e.g. their files) label them in errors. Raises
+        :class:`CalibrationError` when two of them correct the same sensor: which one is meant
+        cannot be guessed."""
+        if len(calibrations) == 1:
+            return calibrations[0]
+        labels = names or [f"calibration {i + 1}" for i in range(len(calibrations))]
+        source: dict[str, str] = {}
+        out = cls(sensor=" + ".join(dict.fromkeys(c.sensor for c in calibrations if c.sensor)),
+                  date=max((c.date for c in calibrations), default=""))
+        for c, label in zip(calibrations, labels, strict=True):
+            for key, s in c.sensors.items():
+                if key in out.sensors:
+                    raise CalibrationError(f"{source[key]} and {label} both correct {key}; "
+                                           f"give one calibration per sensor")
+                out.sensors[key] = s
+                source[key] = label
+        return out
+
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "sensor": self.sensor, "date": self.date,
                 "sensors": _jsonable(self.sensors)}

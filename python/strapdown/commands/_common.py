@@ -31,8 +31,50 @@ def add_format(p: argparse.ArgumentParser) -> None:
                         + ", ".join(sorted(formats())))
 
 
-def load_inertial(path: str, format: str | None = None) -> Recording:
-    """:func:`strapdown.load` for commands that need gyroscope and accelerometer samples.
+def add_load_options(p: argparse.ArgumentParser) -> None:
+    """``--format`` and the options of :func:`strapdown.load` a user needs for a file that
+    does not say everything itself: ``--units``, ``--rate``, ``--calibration``."""
+    add_format(p)
+    p.add_argument("--units", action="append", metavar="KIND=UNIT[,...]",
+                   help="units of CSV columns whose header has none, by channel kind or "
+                        "column, e.g. 'time=ms,acc=g,gyr=deg/s,mag=uT' (repeatable)")
+    p.add_argument("--rate", type=float, metavar="HZ",
+                   help="sample rate of a file without time stamps (x-io x-IMU, BROAD)")
+    p.add_argument("--calibration", action="append", metavar="JSON",
+                   help="apply this calibration file (from 'strapdown calibrate') after "
+                        "reading; repeat for one file per sensor")
+
+
+def load_options(args: argparse.Namespace) -> dict:
+    """The :func:`strapdown.load` options of :func:`add_load_options` that were given.
+
+    Raises ValueError for a ``--units`` item that is not ``KIND=UNIT`` or a rate that is not
+    a positive number."""
+    opts: dict = {}
+    if getattr(args, "units", None):
+        units: dict[str, str] = {}
+        for item in ",".join(args.units).split(","):
+            kind, eq, unit = item.partition("=")
+            if not item.strip():
+                continue
+            if not eq or not kind.strip() or not unit.strip():
+                raise ValueError(f"--units: {item!r} is not KIND=UNIT (e.g. acc=g, gyr=deg/s, "
+                                 f"time=ms)")
+            units[kind.strip()] = unit.strip()
+        opts["units"] = units
+    rate = getattr(args, "rate", None)
+    if rate is not None:
+        if not (math.isfinite(rate) and rate > 0):
+            raise ValueError(f"--rate: {rate!r} Hz; expected a positive number")
+        opts["rate"] = rate
+    if getattr(args, "calibration", None):
+        opts["calibration"] = list(args.calibration)
+    return opts
+
+
+def load_inertial(path: str, format: str | None = None, **options) -> Recording:
+    """:func:`strapdown.load` (with ``options``, see :func:`load_options`) for commands that
+    need gyroscope and accelerometer samples.
 
     Raises ValueError naming the file for a trajectory (a TUM file holds poses, no readings)
     and for a recording whose gyroscope or accelerometer has no finite sample: estimating
@@ -40,7 +82,7 @@ def load_inertial(path: str, format: str | None = None) -> Recording:
     """
     import strapdown as sd
 
-    rec = sd.load(path, format=format)
+    rec = sd.load(path, format=format, **options)
     if rec.meta.get("kind") == "trajectory":
         raise ValueError(f"{path}: a trajectory (format {rec.meta.get('format', '')}: poses, no "
                          f"inertial readings); this command needs gyroscope and accelerometer "

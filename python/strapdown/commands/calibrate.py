@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import add_format, check_output, check_plot, load_inertial
+from ._common import add_load_options, check_output, check_plot, load_inertial, load_options
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--report", metavar="HTML", help="also write a self-contained HTML report: "
                    "the recording, the settings, the fitted parameters with their "
                    "uncertainties, the quality figures and verdict, the plot and every warning")
-    add_format(p)
+    add_load_options(p)
     p.set_defaults(func=run)
 
 
@@ -174,7 +174,7 @@ def _calibrate(args: argparse.Namespace, rep) -> int:
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     check_output(out, "calibration JSON")
     check_plot(plot)
-    rec = load_inertial(args.file, args.format)
+    rec = load_inertial(args.file, args.format, **load_options(args))
     if args.sensor == "mag" and rec.mag is None:
         raise ValueError(f"{args.file} has no magnetometer data")
     print(rec)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import add_format, check_output, check_plot, load_inertial
+from ._common import add_load_options, check_output, check_plot, load_inertial, load_options
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "magnetic-disturbance flags shaded; default name <file>.orient.png)")
     p.add_argument("--report", metavar="HTML", help="also write a self-contained HTML report: "
                    "the recording, the settings, the results, the plot and every warning")
-    add_format(p)
+    add_load_options(p)
     p.set_defaults(func=run)
 
 
@@ -56,7 +56,7 @@ def _orient(args: argparse.Namespace, rep) -> int:
         args.plot = str(Path(Path(args.file).name).with_suffix(".orient.png"))
     if args.plot:
         check_plot(args.plot)
-    rec = load_inertial(args.file, args.format)
+    rec = load_inertial(args.file, args.format, **load_options(args))
     if args.gyro:
         rec.meta["gyr_calibrated"] = args.gyro == "calibrated"
     print(rec)

@@ -12,10 +12,11 @@ import warnings
 from pathlib import Path
 
 from ._common import (
-    add_format,
+    add_load_options,
     check_output,
     check_plot,
     load_inertial,
+    load_options,
     os_message,
     positive,
     progress,
@@ -70,7 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--report", metavar="HTML", help="one FILE: also write a self-contained "
                    "HTML report: the recording, the settings, the results and scores, the "
                    "plot and every warning")
-    add_format(p)
+    add_load_options(p)
     p.set_defaults(func=run)
 
 
@@ -200,7 +201,7 @@ def _track(args: argparse.Namespace, file: str, rep) -> int:
                      else "TUM trajectory")
     if args.plot is not None:
         check_plot(args.plot or Path(Path(file).name).with_suffix(".track.png"))
-    rec = load_inertial(file, args.format)
+    rec = load_inertial(file, args.format, **load_options(args))
     print(rec)
     kw = _mode_settings(args)
     traj = sd.track(rec, mode=args.mode, **kw)
@@ -375,6 +376,7 @@ def _batch(args: argparse.Namespace) -> int:
                                  f"rename one or track them separately")
             seen[f.stem] = f
     kw = _mode_settings(args)
+    opts = load_options(args)
     rows: list[dict] = []
     messages: list[str] = []
     n = len(files)
@@ -383,7 +385,7 @@ def _batch(args: argparse.Namespace) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                rec = load_inertial(str(path), args.format)
+                rec = load_inertial(str(path), args.format, **opts)
                 traj = sd.track(rec, mode=args.mode, **kw)
                 ev = _evaluate(rec, traj)
                 row = _row(path, rec, traj, ev)

@@ -8,6 +8,7 @@ order they are tried. gzip-compressed files are read transparently by the reader
 
 from __future__ import annotations
 
+import inspect
 import os
 from pathlib import Path
 from types import ModuleType
@@ -19,8 +20,8 @@ from ._common import ReadError, is_hdf5, is_mat5, mat_variables, read_head
 from .strapdown_csv import write_csv
 from .tum import read_tum, write_tum
 
-__all__ = ["READERS", "ReadError", "RepairWarning", "formats", "load", "read_tum", "write_csv",
-           "write_tum"]
+__all__ = ["READERS", "ReadError", "RepairWarning", "formats", "load", "read_tum",
+           "reader_options", "write_csv", "write_tum"]
 
 # Tried in this order by load(): the binary formats first, then the text formats whose
 # headers are most specific (x-io's named columns would also pass the strapdown CSV sniffer).
@@ -58,14 +59,17 @@ def load(path: str | os.PathLike, *, format: str | None = None, **options) -> Re
 
     ``path`` a file (gzip-compressed is fine); ``format`` forces a reader by name (see
     :func:`formats`); ``options`` are passed to that reader's ``read`` (e.g. ``rate=`` in Hz
-    for formats without timestamps; ``calibration=`` a :class:`~strapdown.Calibration` or the
-    path of its JSON file, applied to the recording after reading). Returns a
-    :class:`~strapdown.Recording` in SI units and strapdown's axis conventions, with
+    for formats without timestamps, ``units=`` for a CSV header without units;
+    :func:`reader_options` lists each format's); ``calibration=`` a
+    :class:`~strapdown.Calibration`, the path of its JSON file, or a list of them (one per
+    sensor, as ``strapdown calibrate`` writes them), applied to the recording after reading.
+    Returns a :class:`~strapdown.Recording` in SI units and strapdown's axis conventions, with
     ``meta["format"]`` set.
 
     Raises FileNotFoundError for a missing file, IsADirectoryError for a folder, ValueError
-    for an unknown ``format`` name, and :class:`ReadError` for an empty file, content no reader
-    recognises (the message lists the formats tried) or a damaged file.
+    for an unknown ``format`` name or an option the detected format does not take, and
+    :class:`ReadError` for an empty file, content no reader recognises (the message lists the
+    formats tried) or a damaged file.
     """
     p = Path(path).expanduser()
     if not p.exists():
@@ -104,6 +108,12 @@ def load(path: str | os.PathLike, *, format: str | None = None, **options) -> Re
                             f"({_describe_head(p, head)}); tried {tried}{extra}. Pass format= "
                             f"(command line: --format) to force one.", path=p)
     calibration = options.pop("calibration", None)
+    taken = reader_options(_name(reader))
+    wrong = [k for k in options if k not in taken]
+    if wrong:
+        raise ValueError(f"strapdown.load: {p}: format {_name(reader)} does not take option "
+                         f"{wrong[0]!r}; its options: {', '.join(taken) or 'none'} (and "
+                         f"calibration, for every format)")
     rec = reader.read(p, **options)
     rec.meta.setdefault("format", _name(reader))
     if not rec.source:
@@ -111,7 +121,20 @@ def load(path: str | os.PathLike, *, format: str | None = None, **options) -> Re
     if calibration is not None:
         from ..calibration import Calibration
 
-        cal = calibration if isinstance(calibration, Calibration) else Calibration.load(
-            calibration)
-        rec = cal.apply(rec)
+        many = calibration if isinstance(calibration, (list, tuple)) else [calibration]
+        cals = [c if isinstance(c, Calibration) else Calibration.load(c) for c in many]
+        names = [(getattr(c, "sensor", "") or "a calibration") if isinstance(c, Calibration)
+                 else str(c) for c in many]
+        rec = Calibration.combine(cals, names).apply(rec)
     return rec
+
+
+def reader_options(format: str) -> tuple[str, ...]:
+    """The keyword options that format ``format``'s reader takes (see :func:`formats`)."""
+    by_name = {_canon(_name(m)): m for m in READERS}
+    mod = by_name.get(_canon(format))
+    if mod is None:
+        raise ValueError(f"unknown format {format!r}; known formats: "
+                         f"{', '.join(_name(m) for m in READERS)}")
+    params = inspect.signature(mod.read).parameters.values()
+    return tuple(q.name for q in params if q.kind is inspect.Parameter.KEYWORD_ONLY)
