@@ -163,7 +163,8 @@ def run(quick: bool) -> int:
     levers = gx5_levers({p: recs[p] for p in gx5}) if len(gx5) > 1 else {}
     jobs = [(c, p) for c in CONFIGS for p in recs]
     for name, kw in CONFIGS.items():
-        r: dict = dict(armse=[], sd_err=[], xio=[], gx5_pct=[], gx5_m=[], gx5_cp=[])
+        r: dict = dict(armse=[], sd_err=[], xio=[], gx5_pct=[], gx5_m=[], gx5_cp=[],
+                       sig_shoe=[], sig_gx5=[], sig_xio=[])
         wall, n_samp = 0.0, 0
         with KernelTimer() as kt:
             for p, rec in recs.items():
@@ -179,14 +180,18 @@ def run(quick: bool) -> int:
                     if p in shoe:
                         ev = sd.evaluate(tr, rec, align="pyshoe")
                         r["armse"].append(ev.armse_2d)
+                        r["sig_shoe"].append(ev.sigma)
                         r["sd_err"].append(horizontal_error_at(tr, rec, (10.0, 30.0, math.inf)))
                     elif p in xio:
                         r["xio"].append(float(np.linalg.norm(tr.pos[-1] - tr.pos[0])))
+                        if tr.pos_std is not None:
+                            r["sig_xio"].append(float(np.hypot(*tr.pos_std[-1, :2])))
                     else:
                         ev = sd.evaluate(tr, rec)
                         r["gx5_pct"].append(ev.drift_pct)
                         r["gx5_m"].append(ev.final_error)
                         r["gx5_cp"].append(float(np.sqrt(np.mean(ev.checkpoint_errors ** 2))))
+                        r["sig_gx5"].append(ev.sigma)
         results[name] = r
         timers[name] = (kt, wall, n_samp)
     print(file=sys.stderr)
@@ -218,6 +223,7 @@ def run(quick: bool) -> int:
                            recs[p], align="pyshoe").armse_2d for p in shoe]
     print(f"\nour default filter on the authors' per-trial SHOE labels (zero_velocity=): PyShoe "
           f"ARMSE {np.mean(lab):.4f} (their filter on the same labels: {anchor:.4f})")
+    print_claimed_sigma(results["foot, adaptive detector (default)"])
     e = np.array(results["strapdown eq 3.1-3.5"]["sd_err"])
     print(f"\nstrapdown eq 3.1-3.5 on PyShoe, horizontal error (mean over trials): after 10 s "
           f"{e[:, 0].mean():.2f} m, after 30 s {e[:, 1].mean():.2f} m, at the end "
@@ -237,6 +243,27 @@ def run(quick: bool) -> int:
     print("  " + " ".join(f"{a:.3f}/{recs[p].truth.extra['trial_error'][0]:.3f}"
                           for a, p in zip(per, shoe, strict=True)))
     return 0
+
+
+def print_claimed_sigma(r: dict) -> None:
+    """The default filter's claimed horizontal 1-σ (``Trajectory.pos_std``) against its error
+    (``Evaluation.sigma``): is the INS honest about its errors?"""
+    print("\nclaimed horizontal 1σ of the default filter against its error (RMS error / RMS "
+          "claimed σ: 1 honest, < 1 conservative; % of errors inside the claimed 95 % circle):")
+    shoe = [c for c in r["sig_shoe"] if c]
+    if shoe:
+        ratio = np.array([c["ratio"] for c in shoe])
+        print(f"  PyShoe ({len(shoe)} trials, every VICON sample, PyShoe alignment): error/σ "
+              f"median {np.median(ratio):.2f} ({ratio.min():.2f}–{ratio.max():.2f}), inside "
+              f"{100 * np.mean([c['within_95'] for c in shoe]):.0f} %")
+    gx5 = [c for c in r["sig_gx5"] if c]
+    if gx5:
+        print("  foot_gx5 (checkpoints, start + yaw): error/σ each walk "
+              + " ".join(f"{c['ratio']:.2f}" for c in gx5) + ", inside "
+              + " ".join(f"{100 * c['within_95']:.0f}" for c in gx5) + " %")
+    if r["sig_xio"]:
+        print("  x-io loops: final displacement / final claimed σ_h "
+              + " / ".join(f"{e / s:.2f}" for e, s in zip(r["xio"], r["sig_xio"], strict=False)))
 
 
 NEIGHBOURS = {

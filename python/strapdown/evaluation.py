@@ -55,9 +55,9 @@ from .timesync import OFFSET_METHODS, TimeOffset, estimate_offset
 from .trajectory import Trajectory
 
 __all__ = ["ALIGNMENTS", "OFFSET_METHODS", "Alignment", "Evaluation", "EvaluationWarning",
-           "LeverArmFit", "TimeOffset", "align", "associate", "ate", "estimate_time_offset",
-           "evaluate", "lever_arm_from_checkpoints", "pyshoe_armse", "rpe", "stride_lengths",
-           "umeyama"]
+           "LeverArmFit", "TimeOffset", "align", "associate", "ate", "claimed_sigma",
+           "estimate_time_offset", "evaluate", "lever_arm_from_checkpoints", "pyshoe_armse",
+           "rpe", "stride_lengths", "umeyama"]
 
 ALIGNMENTS = ("none", "start", "start_yaw", "pyshoe", "se3", "sim3", "4dof")
 
@@ -377,7 +377,9 @@ class Evaluation:
     ``armse_2d``: PyShoe's 2-D ARMSE m (:func:`pyshoe_armse`) when the dense reference was
     scored with ``align="pyshoe"``, else None (the metric belongs to that protocol).
     ``time_offset``: the :class:`TimeOffset` added to the reference's times, None when the
-    two were taken to share a clock."""
+    two were taken to share a clock. ``sigma``: how the estimate's own claimed horizontal
+    uncertainty (``Trajectory.pos_std``) compares with its error (:func:`claimed_sigma`), None
+    when the estimate claims none."""
 
     alignment: Alignment
     t: np.ndarray
@@ -394,6 +396,7 @@ class Evaluation:
     checkpoint_t: np.ndarray | None = None
     notes: list = field(default_factory=list)
     time_offset: TimeOffset | None = None
+    sigma: dict | None = None
 
     @property
     def error(self) -> np.ndarray:
@@ -422,6 +425,14 @@ class Evaluation:
             c = self.checkpoint_errors
             lines.append(f"checkpoints: {len(c)}, error mean {np.mean(c):.3f} m, median "
                          f"{np.median(c):.3f}, max {np.max(c):.3f}")
+        if self.sigma is not None:
+            c = self.sigma
+            verdict = ("conservative" if c["ratio"] < 0.7 else "overconfident"
+                       if c["ratio"] > 1.4 else "consistent")
+            lines.append(f"claimed horizontal 1σ at the {c['where']}: RMS {c['rms_sigma_m']:.3f} "
+                         f"m against RMS error {c['rms_error_m']:.3f} m (error/σ "
+                         f"{c['ratio']:.2f}: {verdict}); {100 * c['within_95']:.0f} % within "
+                         f"the 95 % circle")
         lines += self.notes
         return "\n".join(lines)
 
@@ -505,7 +516,49 @@ def evaluate(traj: Trajectory | str | Path | tuple, ref: Any, *, align: str | No
         raise ValueError(f"{e}; the reference's times include the time offset "
                          f"{offset.offset_s:+.4f} s") from None
     ev.time_offset = offset
+    if isinstance(traj, Trajectory) and traj.pos_std is not None:
+        ev.sigma = claimed_sigma(traj, ev)
     return ev
+
+
+def claimed_sigma(traj: Trajectory, ev: Evaluation) -> dict | None:
+    """The estimate's claimed horizontal uncertainty against its error in ``ev``.
+
+    ``traj.pos_std`` (N, 3) m is interpolated to the scored times (the dense reference's, else
+    the checkpoints'); ``σ_h² = σ_x² + σ_y²`` (scaled by a ``sim3`` alignment's scale). Taken
+    as a circular Gaussian, ``|e_h|² / (σ_h²/2)`` is χ² with 2 degrees of freedom, so 95 % of
+    an honest filter's errors fall within ``1.73 σ_h``. Returns ``where`` ("reference
+    samples" or "checkpoints"), ``n``, ``rms_error_m``, ``rms_sigma_m``, ``ratio`` (RMS error
+    / RMS σ: 1 honest, below 1 conservative, above overconfident) and ``within_95`` (the
+    fraction inside that circle), or None when no scored time has a positive σ. Samples where
+    the claim is 0 (the very start) are left out. The filter's σ is relative to its start, so
+    alignments anchored there (``pyshoe``, ``start_yaw`` for checkpoints) judge it fairly;
+    a best fit over the whole path (``se3``) moves the start off by some cm where σ ≈ 0.
+    """
+    s = np.asarray(traj.pos_std, float)
+    if s.ndim != 2 or s.shape[1] < 2 or len(s) != len(traj.t):
+        return None
+    if len(ev.ref) > 1:
+        t, e = ev.t, np.linalg.norm(ev.est[:, :2] - ev.ref[:, :2], axis=1)
+        where = "reference samples"
+    elif ev.checkpoint_errors is not None:
+        t, e = ev.checkpoint_t, ev.checkpoint_errors
+        where = "checkpoints"
+    else:
+        return None
+    sx, sy = (np.interp(t, traj.t, s[:, k]) for k in range(2))
+    sh = np.hypot(sx, sy) * (ev.alignment.scale if ev.alignment.kind == "sim3" else 1.0)
+    ok = np.isfinite(sh) & (sh > 1e-9) & np.isfinite(e)
+    if not ok.any():
+        return None
+    e, sh = e[ok], sh[ok]
+    rms_e, rms_s = float(np.sqrt(np.mean(e ** 2))), float(np.sqrt(np.mean(sh ** 2)))
+    return {"where": where, "n": int(ok.sum()), "rms_error_m": rms_e, "rms_sigma_m": rms_s,
+            "ratio": rms_e / rms_s, "within_95": float(np.mean(e ** 2 <= _CHI2_2_95 * sh ** 2 / 2))}
+
+
+#: 95 % quantile of χ² with 2 degrees of freedom, −2 ln 0.05.
+_CHI2_2_95 = -2.0 * math.log(0.05)
 
 
 def _resolve_offset(value: float | str, est: tuple, ref: tuple, max_offset_s: float,

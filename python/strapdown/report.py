@@ -350,6 +350,11 @@ def evaluation_rows(ev: Any) -> list[tuple[str, Any, str]]:
         rows += [("checkpoints", len(c), ""), ("checkpoint error mean", float(np.mean(c)), "m"),
                  ("checkpoint error median", float(np.median(c)), "m"),
                  ("checkpoint error max", float(np.max(c)), "m")]
+    sg = getattr(ev, "sigma", None)
+    if sg is not None:
+        rows += [(f"claimed horizontal 1σ, RMS at the {sg['where']}", sg["rms_sigma_m"], "m"),
+                 ("RMS error / claimed σ (1 = honest, < 1 conservative)", sg["ratio"], ""),
+                 ("errors within the claimed 95 % circle", 100 * sg["within_95"], "%")]
     return rows
 
 
