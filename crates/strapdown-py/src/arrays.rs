@@ -88,6 +88,17 @@ pub fn to_py1_by<'py, T, E: numpy::Element + Copy + 'py>(
     arr
 }
 
+/// A finite number > 0 or a ValueError naming it (`name` may carry the unit: "rate (Hz)").
+pub fn positive(name: &str, v: f64) -> PyResult<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{name} must be finite and > 0, got {v}"
+        )))
+    }
+}
+
 /// Same length or a ValueError naming both arguments.
 pub fn same_len(a: (&str, usize), b: (&str, usize)) -> PyResult<()> {
     if a.1 != b.1 {

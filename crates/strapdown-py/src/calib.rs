@@ -1,7 +1,7 @@
 //! Calibration fits and the Allan deviation: arrays in, plain numbers/lists out (the Python
 //! layer `strapdown.calibration` builds its objects and checks from them).
 
-use crate::arrays::{rows, to_py1, vec1};
+use crate::arrays::{positive, rows, to_py1, vec1};
 use crate::module::add_functions;
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -41,11 +41,7 @@ fn allan_deviation<'py>(
     m: Vec<usize>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let x = vec1(&x);
-    if !(rate > 0.0 && rate.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "rate must be > 0 Hz, got {rate}"
-        )));
-    }
+    positive("rate (Hz)", rate)?;
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Err(PyValueError::new_err(format!("sample {i} is not finite")));
     }
@@ -171,11 +167,7 @@ fn mag_joint<'py>(
         dot_rms: None,
         std: None,
     };
-    if !(dot_weight.is_finite() && dot_weight > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "dot_weight must be > 0, got {dot_weight}"
-        )));
-    }
+    positive("dot_weight", dot_weight)?;
     mag::ellipsoid_joint(&m, &up, &init, dot_weight)
         .map(|f| fit_dict(py, &f))
         .transpose()

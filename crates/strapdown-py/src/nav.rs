@@ -2,7 +2,7 @@
 //! foot-mounted error-state INS. Settings arrive as a dict built by `strapdown.navigation`
 //! from its dataclasses; every key is required and unknown keys are refused.
 
-use crate::arrays::{opt_rows_view, rows_view, slice1, to_py1, to_py1_by, to_py2_by};
+use crate::arrays::{opt_rows_view, positive, rows_view, slice1, to_py1, to_py1_by, to_py2_by};
 use crate::module::add_functions;
 use crate::params::read;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
@@ -124,9 +124,7 @@ fn shoe_statistic<'py>(
     let acc = rows_view::<3>("acc", &acc)?;
     let gyr = rows_view::<3>("gyr", &gyr)?;
     check_len("gyr", gyr.len(), acc.len())?;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(PyValueError::new_err(format!("dt must be > 0, got {dt}")));
-    }
+    positive("dt (s)", dt)?;
     Ok(to_py1(
         py,
         py.detach(|| nav::shoe_statistic(&acc, &gyr, dt, &p)),

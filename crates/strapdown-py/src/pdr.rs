@@ -1,21 +1,11 @@
 //! Pedestrian dead reckoning loops: low-pass, steps, Weinberg length, HDE, floors.
 
-use crate::arrays::{slice1, slices_same_len, to_py1};
+use crate::arrays::{positive, slice1, slices_same_len, to_py1};
 use crate::module::add_functions;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use strapdown_core::pdr::{filter, floors, heading, steps};
-
-fn positive(name: &str, v: f64) -> PyResult<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!(
-            "{name} must be a positive finite number, got {v}"
-        )))
-    }
-}
 
 #[pyfunction]
 fn pdr_lowpass<'py>(
@@ -24,8 +14,8 @@ fn pdr_lowpass<'py>(
     fs: f64,
     fc: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    positive("fs", fs)?;
-    positive("fc", fc)?;
+    positive("fs (Hz)", fs)?;
+    positive("fc (Hz)", fc)?;
     Ok(to_py1(py, filter::lowpass_zero_phase(&slice1(&x), fs, fc)))
 }
 
@@ -127,8 +117,8 @@ fn pdr_floors<'py>(
     drift_tau: f64,
     still_rate: f64,
 ) -> PyResult<Bound<'py, PyArray1<i32>>> {
-    positive("floor_height", floor_height)?;
-    positive("drift_tau", drift_tau)?;
+    positive("floor_height (m)", floor_height)?;
+    positive("drift_tau (s)", drift_tau)?;
     let [t, h, d] = slices_same_len([("t", &t), ("h", &h), ("dhdt", &dhdt)])?;
     let s = floors::FloorSettings {
         floor_height,

@@ -1,10 +1,9 @@
 //! The device stream protocol (strapdown_core::stream): the decoder as a class whose `feed`
 //! returns whole arrays per chunk, the encoders, and the CRC.
 
-use crate::arrays::{opt_rows_view, rows_view, same_len, to_py1, to_py2};
+use crate::arrays::{opt_rows_view, positive, rows_view, same_len, to_py1, to_py2};
 use crate::module::add_functions;
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use strapdown_core::stream::{
@@ -181,11 +180,7 @@ fn stream_encode_info<'py>(
     device_id: u32,
     has_mag: bool,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "rate_hz must be finite and > 0, got {rate_hz}"
-        )));
-    }
+    positive("rate_hz", rate_hz)?;
     let info = Info {
         sensor,
         flags: if has_mag { FLAG_MAG } else { 0 },
