@@ -41,6 +41,22 @@ pub(super) fn small_rotvec(r: &Vec3) -> Quat {
     }
 }
 
+/// The rate whose single rotation over `dt` is the interval's, to second order, when the
+/// rotation axis moves: `w + (dt/12)·(w_prev × w)`. A gyro sample is the rotation over its own
+/// interval; two successive intervals that turn about different axes do not commute, and the
+/// rotation vector of the later one gains the classical two-sample coning term
+/// `(1/12)·Δθ_prev × Δθ` (Bortz's equation; Savage 1998, Ignagni 1990). It is zero for a fixed
+/// axis, and needs no setting.
+#[inline]
+pub(super) fn coned(w_prev: &Vec3, w: &Vec3, dt: f64) -> Vec3 {
+    let k = dt / 12.0;
+    [
+        w[0] + k * (w_prev[1] * w[2] - w_prev[2] * w[1]),
+        w[1] + k * (w_prev[2] * w[0] - w_prev[0] * w[2]),
+        w[2] + k * (w_prev[0] * w[1] - w_prev[1] * w[0]),
+    ]
+}
+
 /// `q ⊗ exp(ω dt / 2)`, renormalised by one Newton step (`q·(3 − |q|²)/2`): the product of
 /// two unit quaternions is off unit length only by rounding, which the step removes without a
 /// square root.

@@ -112,6 +112,9 @@ pub struct Mekf {
     still_by_mag: bool,
     mag: MagState,
     gyro: GyroHold,
+    /// The previous sample's corrected rate `(1 + s) ⊙ (g − b)`, rad/s, for the coning term
+    /// ([`math::coned`]); `None` before the first interval.
+    prev_w: Option<Vec3>,
     flags: u8,
     pending_dt: f64,
     pending_w2dt: f64,
@@ -169,6 +172,7 @@ impl Mekf {
             still_by_mag: false,
             mag: MagState::default(),
             gyro: GyroHold::default(),
+            prev_w: None,
             flags: 0,
             pending_dt: 0.0,
             pending_w2dt: 0.0,

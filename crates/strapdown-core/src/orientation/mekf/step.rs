@@ -2,7 +2,7 @@
 //! prediction, the low-passes, and the measurement updates run once per `update_interval`.
 
 use super::math::{
-    atan2_small, diag, finite3, integrate_fast, renormalize, rot, small_rotvec, wrap,
+    atan2_small, coned, diag, finite3, integrate_fast, renormalize, rot, small_rotvec, wrap,
 };
 use super::{flags, Mekf, BI, HOLD_BIAS, HOLD_SCALE, N, SC};
 use crate::orientation::common::{sane_dt, Init};
@@ -83,7 +83,9 @@ impl Mekf {
             u[1] * (1.0 + sc[1]),
             u[2] * (1.0 + sc[2]),
         ];
-        let q = integrate_fast(&q0, &w, dt);
+        let wc = self.prev_w.map_or(w, |p| coned(&p, &w, dt));
+        self.prev_w = Some(w);
+        let q = integrate_fast(&q0, &wc, dt);
         let r = to_matrix(&q);
         let w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
         self.pending_dt += dt;

@@ -176,3 +176,48 @@ fn steady_turn_about_the_vertical_is_not_rest_in_9d() {
     assert!(rest == 0.0, "rest fraction {rest}");
     assert_no_bias(&f);
 }
+
+/// Coning: a body rate of constant size whose axis turns in the sensor's x–y plane,
+/// `ω(t) = a (cos Ωt, sin Ωt, 0)`, sampled as each interval's mean rate (what the sensor's
+/// increment is). Truth from 400 sub-steps per interval. The two-sample coning term removes
+/// the drift that commuting the intervals leaves (for this motion it grows linearly along z).
+#[test]
+fn coning_term_removes_the_commutation_drift() {
+    use super::math::{coned, integrate_fast};
+    use crate::quat::{angle_between, IDENTITY};
+    let (a, big_w, dt, n, sub) = (4.0_f64, 2.0 * std::f64::consts::PI * 2.0, 0.01, 1000, 400);
+    let rate = |t: f64| [a * (big_w * t).cos(), a * (big_w * t).sin(), 0.0];
+    // The interval's mean rate in closed form: ∫cos = (sin Ωt₁ − sin Ωt₀)/Ω, ...
+    let mean = |t0: f64, t1: f64| {
+        let k = a / (big_w * (t1 - t0));
+        [
+            k * ((big_w * t1).sin() - (big_w * t0).sin()),
+            k * ((big_w * t0).cos() - (big_w * t1).cos()),
+            0.0,
+        ]
+    };
+    let (mut truth, mut plain, mut with) = (IDENTITY, IDENTITY, IDENTITY);
+    let mut prev: Option<Vec3> = None;
+    for k in 0..n {
+        let t0 = k as f64 * dt;
+        let h = dt / sub as f64;
+        for j in 0..sub {
+            truth = integrate_fast(&truth, &rate(t0 + (j as f64 + 0.5) * h), h);
+        }
+        let w = mean(t0, t0 + dt);
+        plain = integrate_fast(&plain, &w, dt);
+        with = integrate_fast(&with, &prev.map_or(w, |p| coned(&p, &w, dt)), dt);
+        prev = Some(w);
+    }
+    let (e_plain, e_with) = (angle_between(&plain, &truth), angle_between(&with, &truth));
+    assert!(e_plain > 1e-3, "the motion must show coning: {e_plain}");
+    assert!(
+        e_with < 0.05 * e_plain,
+        "coned {e_with} rad against plain {e_plain} rad"
+    );
+    // A fixed axis has no coning: the term vanishes exactly.
+    assert_eq!(
+        coned(&[0.0, 0.0, 2.0], &[0.0, 0.0, 3.0], dt),
+        [0.0, 0.0, 3.0]
+    );
+}
