@@ -259,6 +259,8 @@ impl Mekf {
         r.still_gl = None;
         r.still_by_mag = false;
         r.gyro = GyroHold::default();
+        // The previous interval of the reversed run is not the forward run's last one.
+        r.prev_w = None;
         r.flags = 0;
         r
     }
