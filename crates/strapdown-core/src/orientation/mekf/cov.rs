@@ -1,7 +1,7 @@
 //! Covariance prediction over an update interval (block structure) and the scalar
 //! measurement update with Schmidt consider states.
 
-use super::{Mekf, BI, HOLD_BIAS, HOLD_SCALE, N, SC, TH};
+use super::{Mekf, BI, HOLD_BIAS, HOLD_BIAS_UP, HOLD_HEADING, HOLD_SCALE, N, SC, TH};
 use crate::quat::{Mat3, Vec3};
 
 impl Mekf {
@@ -72,7 +72,8 @@ impl Mekf {
     /// accumulated correction `dx`) and variance `rv`.
     /// The parameter blocks named in `hold` ([`HOLD_SCALE`], [`HOLD_BIAS`]) are consider states
     /// (Schmidt-Kalman): not corrected, their block keeps its covariance, and the
-    /// cross-covariance stays consistent with the suboptimal gain.
+    /// cross-covariance stays consistent with the suboptimal gain. [`HOLD_BIAS_UP`] holds only
+    /// the bias component along the unit sensor-frame vector `bias_hold_dir`.
     #[inline(always)]
     pub(super) fn scalar_update(&mut self, dx: &mut [f64; N], i: usize, r: f64, rv: f64, hold: u8) {
         let p = &mut self.p;
@@ -101,14 +102,27 @@ impl Mekf {
             let on = match j {
                 SC..BI => hold & HOLD_SCALE == 0,
                 BI.. => hold & HOLD_BIAS == 0,
+                2 => hold & HOLD_HEADING == 0,
                 _ => true,
             };
             if on {
                 k[j] = row[j] * inv_s;
-                dx[j] += k[j] * innov;
             } else {
                 c[j] = row[j];
             }
+        }
+        if hold & (HOLD_BIAS | HOLD_BIAS_UP) == HOLD_BIAS_UP {
+            // Only the bias component along `bias_hold_dir` is held: the gain loses its
+            // projection on that direction, which moves to `c` (c = row − k S still holds).
+            let v = &self.bias_hold_dir;
+            let pv = (0..3).map(|a| v[a] * row[BI + a]).sum::<f64>();
+            for a in 0..3 {
+                k[BI + a] -= v[a] * pv * inv_s;
+                c[BI + a] = v[a] * pv;
+            }
+        }
+        for j in 0..N {
+            dx[j] += k[j] * innov;
         }
         // As above, bitwise symmetric: k_a·c_b + k_b·c_a is one sum of the same two products
         // for (a, b) and (b, a), and row·k = k·c + k·k·S summed likewise.

@@ -18,6 +18,10 @@
 //!   uncertainty (which moves the levelled field's heading by about tan(dip) times as much);
 //! - the gyroscope bias directly, during detected rest.
 //!
+//! The inclination updates never correct heading (a consider state there), and while no
+//! magnetometer observes heading they hold the bias component about the sensor's up direction
+//! unless the window's tilting rotation makes it visible.
+//!
 //! The scale factor is a consider state for the inclination updates unless the sensor's own
 //! tilting rotation over the last window could make its prior error visible (observability
 //! gate): turns about the vertical show only scale differences, which centripetal accelerations
@@ -126,6 +130,11 @@ pub struct Mekf {
     inv_acc_motion: f64,
     sigma: Vec3,
     mag_rejected: bool,
+    /// The sensor-frame unit vector whose bias component [`HOLD_BIAS_UP`] holds (the up
+    /// direction at the current update).
+    bias_hold_dir: Vec3,
+    /// Time since the last magnetometer heading update, s.
+    since_heading: f64,
 }
 
 /// Error-state layout: attitude, gyro scale factor, gyro bias (the parameters last, the bias
@@ -137,6 +146,9 @@ const N: usize = 9;
 /// Bits of the `hold` argument of [`Mekf::scalar_update`].
 const HOLD_SCALE: u8 = 1;
 const HOLD_BIAS: u8 = 2;
+/// Hold only the bias component along [`Mekf::bias_hold_dir`].
+const HOLD_BIAS_UP: u8 = 4;
+const HOLD_HEADING: u8 = 8;
 
 impl Mekf {
     pub fn new(params: MekfParams) -> Self {
@@ -183,6 +195,8 @@ impl Mekf {
             inv_acc_motion: 1.0 / params.acc_motion,
             sigma: [f64::NAN; 3],
             mag_rejected: false,
+            bias_hold_dir: [0.0, 0.0, 1.0],
+            since_heading: f64::INFINITY,
         }
     }
 

@@ -4,7 +4,7 @@
 use super::math::{
     atan2_small, coned, diag, finite3, integrate_fast, renormalize, rot, small_rotvec, wrap,
 };
-use super::{flags, Mekf, BI, HOLD_BIAS, HOLD_SCALE, N, SC};
+use super::{flags, Mekf, BI, HOLD_BIAS, HOLD_BIAS_UP, HOLD_HEADING, HOLD_SCALE, N, SC};
 use crate::orientation::common::{sane_dt, Init};
 use crate::quat::{cross, mul, to_matrix, Quat, Vec3};
 
@@ -192,6 +192,7 @@ impl Mekf {
             self.pending_w2dt = 0.0;
             self.pending_udt = [0.0; 3];
             self.since_inconsistent += t;
+            self.since_heading += t;
             self.level_step(t);
             let kv = t / (pr.tau_acc + t);
             for c in 0..2 {
@@ -263,6 +264,38 @@ impl Mekf {
                 } else {
                     hold
                 };
+                // The accelerometer measures no heading: its updates correct heading only
+                // through the cross-covariance that the bias (and scale) model builds, which
+                // scales tilt innovations by about √(P_ψψ/P_θθ) (~100 in 6-D, where P_ψψ sits
+                // at its π² cap). The innovations carry the unmodelled accelerations of the
+                // motion, so heading is a consider state here, as the magnetometer update is
+                // heading-only (the heading keeps its covariance; in 6-D nothing else changes).
+                // On the IPIN phone walks these corrections summed to up to −62° of heading.
+                let mut hold_incl = hold_incl | HOLD_HEADING;
+                // While no magnetometer observes heading, the bias component along the sensor's
+                // up direction moves only that unobserved heading; the inclination can reveal
+                // it only through the window's tilting rotation, after which the component lies
+                // horizontal by |Σ H|, and over a window it tilts the sensor by about
+                // |Σ H|·σ_v·tau_acc. When that is under the window's noise (a hand-held phone:
+                // gait sway that averages out, turns about the vertical), it is a consider state
+                // (not corrected, its covariance kept): otherwise walking accelerations are read
+                // as a vertical bias (+0.57 °/s on an IPIN walk whose phone-fused heading drifts
+                // under 0.05 °/s against the gyro). It is still learnt as the sensor tilts, from
+                // rests, and from the magnetometer.
+                if self.since_heading > pr.tau_mag {
+                    let up = [r[2][0], r[2][1], r[2][2]];
+                    let pb = &self.p;
+                    let mut var_v = 0.0;
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            var_v += up[a] * pb[BI + a][BI + b] * up[b];
+                        }
+                    }
+                    if h2 * var_v * pr.tau_acc * pr.tau_acc < rw {
+                        self.bias_hold_dir = up;
+                        hold_incl |= HOLD_BIAS_UP;
+                    }
+                }
                 self.scalar_update(&mut dx, 0, uy, rv, hold_incl);
                 self.scalar_update(&mut dx, 1, -ux, rv, hold_incl);
             }
@@ -280,6 +313,7 @@ impl Mekf {
                 let z = atan2_small(mn[0], mn[1]);
                 let innov = wrap(z - dx[2]) + dx[2];
                 self.scalar_update(&mut dx, 2, innov, rv, hold);
+                self.since_heading = 0.0;
             }
             self.refresh_sigma();
         }

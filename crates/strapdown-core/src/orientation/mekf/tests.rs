@@ -221,3 +221,139 @@ fn coning_term_removes_the_commutation_drift() {
         [0.0, 0.0, 3.0]
     );
 }
+
+/// A filter whose covariance is a dense, well-conditioned SPD matrix (`A Aᵀ + I·0.1`).
+fn dense_filter() -> Mekf {
+    let mut f = Mekf::new(MekfParams::default());
+    let mut a = [[0.0; N]; N];
+    for i in 0..N {
+        for j in 0..N {
+            a[i][j] = ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4;
+        }
+    }
+    for i in 0..N {
+        for j in 0..N {
+            f.p[i][j] =
+                (0..N).map(|k| a[i][k] * a[j][k]).sum::<f64>() + if i == j { 0.1 } else { 0.0 };
+        }
+    }
+    f
+}
+
+/// Joseph form `(I − k hᵀ) P (I − k hᵀ)ᵀ + k rv kᵀ` for the measurement of component `i`.
+fn joseph(p: &[[f64; N]; N], k: &[f64; N], i: usize, rv: f64) -> [[f64; N]; N] {
+    let mut a = [[0.0; N]; N];
+    for r in 0..N {
+        a[r][r] = 1.0;
+        a[r][i] -= k[r];
+    }
+    let mut ap = [[0.0; N]; N];
+    for r in 0..N {
+        for c in 0..N {
+            ap[r][c] = (0..N).map(|m| a[r][m] * p[m][c]).sum();
+        }
+    }
+    let mut out = [[0.0; N]; N];
+    for r in 0..N {
+        for c in 0..N {
+            out[r][c] = (0..N).map(|m| ap[r][m] * a[c][m]).sum::<f64>() + k[r] * rv * k[c];
+        }
+    }
+    out
+}
+
+#[test]
+fn heading_and_vertical_bias_holds_are_schmidt_updates() {
+    let (i, z, rv) = (0, 0.01, 0.02);
+    let v = {
+        let (a, b, c) = (0.3f64, -0.5f64, 0.8f64);
+        let n = (a * a + b * b + c * c).sqrt();
+        [a / n, b / n, c / n]
+    };
+    for hold in [HOLD_HEADING, HOLD_BIAS_UP, HOLD_HEADING | HOLD_BIAS_UP] {
+        let mut f = dense_filter();
+        f.bias_hold_dir = v;
+        let p0 = f.p;
+        let s = p0[i][i] + rv;
+        // The gain, built independently: the optimal one with the held parts removed.
+        let mut k: [f64; N] = std::array::from_fn(|j| p0[i][j] / s);
+        if hold & HOLD_HEADING != 0 {
+            k[2] = 0.0;
+        }
+        if hold & HOLD_BIAS_UP != 0 {
+            let kv: f64 = (0..3).map(|a| v[a] * k[BI + a]).sum();
+            for a in 0..3 {
+                k[BI + a] -= v[a] * kv;
+            }
+        }
+        let mut dx = [0.0; N];
+        f.scalar_update(&mut dx, i, z, rv, hold);
+        let want = joseph(&p0, &k, i, rv);
+        for r in 0..N {
+            assert!((dx[r] - k[r] * z).abs() < 1e-15, "hold {hold}: dx[{r}]");
+            for c in 0..N {
+                assert!(
+                    (f.p[r][c] - want[r][c]).abs() < 1e-12,
+                    "hold {hold}: P[{r}][{c}]"
+                );
+                assert_eq!(f.p[r][c], f.p[c][r]);
+            }
+        }
+        if hold & HOLD_HEADING != 0 {
+            assert_eq!(dx[2], 0.0);
+            assert_eq!(f.p[2][2], p0[2][2]);
+        }
+        if hold & HOLD_BIAS_UP != 0 {
+            let along: f64 = (0..3).map(|a| v[a] * dx[BI + a]).sum();
+            assert!(
+                along.abs() < 1e-15,
+                "bias moved along the held direction: {along}"
+            );
+        }
+    }
+}
+
+#[test]
+fn six_d_inclination_updates_leave_heading_to_the_gyro() {
+    // A phone-like pose (y axis 45° up), swaying ±5° about its x axis at 1.8 Hz and turning
+    // back and forth about the vertical, with a gyro bias; no magnetometer. Between samples
+    // the only heading change must be the gyro's (corrected by the filter's own bias and
+    // scale): the accelerometer corrects inclination only.
+    let dt = 0.01;
+    let mut f = Mekf::new(MekfParams::default());
+    let bias = [
+        0.3f64.to_radians(),
+        -0.2f64.to_radians(),
+        0.25f64.to_radians(),
+    ];
+    let mut q = crate::quat::from_rotvec(&[45f64.to_radians(), 0.0, 0.0]);
+    let mut worst: f64 = 0.0;
+    let mut prev: Option<(Quat, Vec3, Vec3)> = None;
+    for k in 0..12000 {
+        let tt = k as f64 * dt;
+        let sway = 5f64.to_radians()
+            * 2.0
+            * std::f64::consts::PI
+            * 1.8
+            * (2.0 * std::f64::consts::PI * 1.8 * tt).cos();
+        let turn = 0.6 * (2.0 * std::f64::consts::PI * tt / 20.0).sin();
+        // Body rate: the sway about body x plus the turn about the vertical (in body axes).
+        let up_b = crate::quat::rotate_inv(&q, &[0.0, 0.0, 1.0]);
+        let w = [sway + turn * up_b[0], turn * up_b[1], turn * up_b[2]];
+        let acc = crate::quat::rotate_inv(&q, &[0.3 * (7.0 * tt).sin(), 0.0, 9.81]);
+        let g = [w[0] + bias[0], w[1] + bias[1], w[2] + bias[2]];
+        let out = f.step(&g, &acc, None, dt).unwrap();
+        if let Some((q_prev, b_prev, s_prev)) = prev {
+            let wc: Vec3 = std::array::from_fn(|i| (g[i] - b_prev[i]) * (1.0 + s_prev[i]));
+            let pred = crate::quat::integrate(&q_prev, &wc, dt);
+            // Nav-frame correction out ⊗ pred⁻¹: its vertical component is the heading change.
+            let c = crate::quat::mul(&out, &crate::quat::conj(&pred));
+            let s: f64 = if c[0] < 0.0 { -1.0 } else { 1.0 };
+            worst = worst.max((2.0 * s * c[3]).abs());
+        }
+        prev = Some((out, f.gyro_bias(), f.gyro_scale()));
+        q = crate::quat::integrate(&q, &w, dt);
+    }
+    // Coning and second-order terms of the tilt corrections only.
+    assert!(worst < 1e-6, "largest heading correction {worst} rad");
+}
