@@ -471,8 +471,10 @@ IPIN01 = DATA / "ipin2023_t3" / "IPIN2023_T3_TrainingTrial01_repetition01.txt"
 @pytest.mark.skipif(not IPIN01.exists(), reason=f"IPIN 2023 data not found at {IPIN01}")
 def test_ipin_phone_bias_after_waving_stays_plausible_and_standing_yaw_holds():
     """IPIN 2023 Trial01: ~30 s of a waved phone, then the holder stands (38–60 s). Before the
-    consider-bias fix the 6-D bias sat at the 2 °/s clip and yaw drifted ~2.5–3.4 °/s there
-    (now −0.13 °/s; Madgwick on the same window: −0.23 °/s)."""
+    consider-bias fix the 6-D bias sat at the 2 °/s clip and yaw drifted ~2.5–3.4 °/s there.
+    Now −0.23 °/s, Madgwick's on the same window (heading is the gyro's alone in 6-D; the
+    −0.13 °/s before round 17 came from inclination updates correcting heading through the
+    cross-covariance, which they no longer do)."""
     from strapdown.io import ipin
     from strapdown.rotations import quat_to_euler
 
@@ -484,4 +486,4 @@ def test_ipin_phone_bias_after_waving_stays_plausible_and_standing_yaw_holds():
     m = (t >= 38) & (t < 60)
     assert np.degrees(np.abs(res.gyro_bias[t < 60])).max() < 1.0
     yaw = np.degrees(np.unwrap(quat_to_euler(res.quat_wxyz[m])[:, 2]))
-    assert abs(np.polyfit(t[m], yaw, 1)[0]) < 0.2
+    assert abs(np.polyfit(t[m], yaw, 1)[0]) < 0.3
