@@ -64,3 +64,21 @@ def test_the_foot_ins_claim_at_real_checkpoints():
     c = sd.evaluate(traj, rec).sigma
     assert c["where"] == "checkpoints" and c["n"] >= len(rec.truth.checkpoints) - 1
     assert 0.0 < c["rms_error_m"] < 0.5 and 0.0 < c["ratio"] < 2.0
+
+
+@pytest.mark.skipif(not GX5.exists(), reason=f"foot_gx5 recording not found at {GX5}")
+def test_track_prints_the_claim_per_file_and_in_the_table(capsys):
+    from strapdown.cli import main
+
+    assert main(["track", str(GX5)]) == 0
+    assert "claimed horizontal 1σ at the checkpoints" in capsys.readouterr().out
+    other = GX5.with_name("SensorConnectData_36.csv")
+    assert main(["track", str(GX5), str(other)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    head = next(ln for ln in lines if ln.startswith("file"))
+    assert "error/claimed σ" in head
+    row = next(ln for ln in lines if ln.startswith(str(GX5)))
+    end = head.index("error/claimed σ") + len("error/claimed σ")  # right-aligned column
+    value = float(row[:end].split()[-1])
+    assert value == pytest.approx(sd.evaluate(sd.track(sd.load(GX5), mode="foot"),
+                                              sd.load(GX5)).sigma["ratio"], abs=0.006)

@@ -296,7 +296,8 @@ def _fixes_line(info: dict) -> str:
 _COLUMNS = (("samples", "samples", "d"), ("duration", "duration s", ".1f"),
             ("distance", "distance m", ".2f"), ("displacement", "final displ. m", ".3f"),
             ("ate", "ATE RMSE m", ".3f"), ("drift", "final err %", ".2f"),
-            ("armse", "PyShoe ARMSE m", ".4f"), ("checkpoints", "checkpt mean m", ".3f"))
+            ("armse", "PyShoe ARMSE m", ".4f"), ("checkpoints", "checkpt mean m", ".3f"),
+            ("sigma", "error/claimed σ", ".2f"))
 #: Columns summarised by their mean and median (the evaluation's headline figures, and the
 #: track's own length and end point).
 _SUMMARISED = ("duration", "distance", "displacement", "ate", "drift", "armse", "checkpoints")
@@ -333,6 +334,8 @@ def _row(path: Path, rec, traj, ev) -> dict:
             row["armse"] = float(ev.armse_2d)
         if ev.checkpoint_errors is not None and len(ev.checkpoint_errors):
             row["checkpoints"] = float(np.mean(ev.checkpoint_errors))
+        if ev.sigma is not None:
+            row["sigma"] = float(ev.sigma["ratio"])
     return row
 
 
