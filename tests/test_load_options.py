@@ -104,3 +104,79 @@ def test_cli_units_rate_and_calibration(tmp_path, poses, capsys):
     assert main(["orient", str(csv), "--calibration", str(tmp_path / "missing.json"),
                  "-o", str(out)]) == 2
     assert "missing.json" in capsys.readouterr().err
+
+
+def _with_units_csv(path, n=50):
+    """A CSV whose header carries units (°/s, g, s): the readings as written."""
+    t = np.arange(n) * 0.01
+    gyr_dps = np.tile([1.0, -2.0, 3.0], (n, 1))
+    acc_g = np.tile([0.0, 0.0, 1.0], (n, 1))
+    with open(path, "w") as f:
+        f.write("t (s),gx (deg/s),gy (deg/s),gz (deg/s),ax (g),ay (g),az (g)\n")
+        for k in range(n):
+            f.write(",".join(repr(float(v)) for v in (t[k], *gyr_dps[k], *acc_g[k])) + "\n")
+    return path, t, gyr_dps, acc_g
+
+
+def test_units_keys_take_the_header_spellings_and_a_misspelt_key_is_named(tmp_path):
+    path, t_ms, acc_g, gyr_dps = _bare_csv(tmp_path / "bare.csv")
+    # the header's own spellings work as keys: a kind alias (accel, gyro), a column (ax) and t
+    rec = sd.load(path, units={"t": "ms", "accel": "g", "Gyro": "dps"})
+    np.testing.assert_allclose(rec.gyr, np.radians(gyr_dps), atol=1e-7)
+    np.testing.assert_allclose(rec.acc, acc_g * G0, atol=1e-5)
+    rec = sd.load(path, units={"time": "ms", "ax": "mg", "acc": "g", "gyr": "deg/sec"})
+    np.testing.assert_allclose(rec.acc[:, 0], acc_g[:, 0] * 1e-3 * G0, atol=1e-8)
+    np.testing.assert_allclose(rec.acc[:, 1:], acc_g[:, 1:] * G0, atol=1e-5)
+    # a key that is no channel used to be ignored, and the error then said the unit was missing
+    with pytest.raises(ValueError, match=r"bare\.csv: units: 'acceleration' is not a channel"):
+        sd.load(path, units={"time": "ms", "acceleration": "g", "gyr": "deg/s"})
+    # a bad unit is named even for a channel the file does not have
+    with pytest.raises(ValueError, match=r"unknown unit 'tesla' for mag; accepted units for "
+                                         r"mag: .*gauss"):
+        sd.load(path, units={"time": "ms", "acc": "g", "gyr": "deg/s", "mag": "tesla"})
+
+
+def test_a_unit_in_the_header_wins_over_units_and_says_so(tmp_path):
+    path, t, gyr_dps, acc_g = _with_units_csv(tmp_path / "u.csv")
+    with pytest.warns(sd.RepairWarning, match=r"u\.csv: the header gives gyr_x, gyr_y, gyr_z "
+                                              r"in deg/s; used that, not the rad/s of units="):
+        rec = sd.load(path, units={"gyr": "rad/s"})
+    np.testing.assert_allclose(rec.gyr, np.radians(gyr_dps), rtol=1e-12)
+    np.testing.assert_allclose(rec.acc, acc_g * G0, rtol=1e-12)
+    # the same unit in other words (dps = deg/s, ms vs s is not) is no conflict
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sd.load(path, units={"gyr": "dps", "acc": "G", "time": "sec"})
+
+
+def test_cli_units_slips_get_the_fix(tmp_path, capsys):
+    path, *_ = _bare_csv(tmp_path / "bare.csv")
+    out = tmp_path / "o.csv"
+    assert main(["orient", str(path), "--units", "time=ms,acc:g,gyr=dps", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "'acc:g' is not KIND=UNIT" in err and "write acc=g" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert main(["orient", str(path), "--units", "time=ms,accel=g,gyro=dps", "-o", str(out)]) == 0
+    # dps read as °/s: the learnt offset is the file's 0.5, -0.3, 0.2 °/s
+    printed = capsys.readouterr().out.split("final gyro bias [")[1].split("]")[0]
+    np.testing.assert_allclose(np.array(printed.split(","), dtype=float), [0.5, -0.3, 0.2],
+                               atol=0.02)
+
+
+def test_a_calibration_of_another_device_is_applied_with_a_warning(tmp_path, poses):
+    gyr = sd.calibrate_gyroscope(poses.gyr, poses.t, acc=poses.acc)
+    other = sd.Calibration.from_results(sensor="ICM-20948", gyr=gyr).save(tmp_path / "o.json")
+    same = sd.Calibration.from_results(sensor="IMU", gyr=gyr).save(tmp_path / "s.json")
+    csv = sd.write_csv(poses, tmp_path / "poses.csv")
+    with pytest.warns(sd.calibration.CalibrationWarning,
+                      match=r"o\.json: a calibration of sensor 'ICM-20948', applied to .*poses"
+                            r"\.csv of sensor 'imu'"):
+        rec = sd.load(csv, calibration=other)
+    np.testing.assert_allclose(rec.gyr, gyr.apply(poses.gyr), atol=1e-9)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # names differing only in case are the same device
+        sd.load(csv, calibration=same)

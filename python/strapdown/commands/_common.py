@@ -58,8 +58,12 @@ def load_options(args: argparse.Namespace) -> dict:
             if not item.strip():
                 continue
             if not eq or not kind.strip() or not unit.strip():
+                # 'acc:g' is the likeliest slip; say the fix rather than only the rule
+                k, colon, u = item.partition(":")
+                hint = f"; write {k.strip()}={u.strip()}" if colon and k.strip() and u.strip() \
+                    else ""
                 raise ValueError(f"--units: {item!r} is not KIND=UNIT (e.g. acc=g, gyr=deg/s, "
-                                 f"time=ms)")
+                                 f"time=ms){hint}")
             units[kind.strip()] = unit.strip()
         opts["units"] = units
     rate = getattr(args, "rate", None)

@@ -114,7 +114,12 @@ def load(path: str | os.PathLike, *, format: str | None = None, **options) -> Re
         raise ValueError(f"strapdown.load: {p}: format {_name(reader)} does not take option "
                          f"{wrong[0]!r}; its options: {', '.join(taken) or 'none'} (and "
                          f"calibration, for every format)")
+    units = options.get("units")
+    if reader is strapdown_csv and units:
+        options["units"] = _csv_units(units, p)
     rec = reader.read(p, **options)
+    if reader is strapdown_csv and units:
+        _warn_header_units(rec, options["units"], p)
     rec.meta.setdefault("format", _name(reader))
     if not rec.source:
         rec.source = str(p)
@@ -126,7 +131,74 @@ def load(path: str | os.PathLike, *, format: str | None = None, **options) -> Re
         names = [(getattr(c, "sensor", "") or "a calibration") if isinstance(c, Calibration)
                  else str(c) for c in many]
         rec = Calibration.combine(cals, names).apply(rec)
+        _warn_other_sensor(rec, cals, names)
     return rec
+
+
+def _csv_units(units, p: Path) -> dict[str, str]:
+    """``units=`` for a strapdown CSV with every key as the reader looks it up (a channel
+    kind such as ``acc`` or a column such as ``acc_x``; ``accel``, ``gyro``, ``ax``, ``t`` are
+    taken too). A key that names no channel, or a unit the channel does not have, raises
+    ValueError now: a misspelt key would otherwise be ignored and the error would say the
+    unit is missing."""
+    from .strapdown_csv import CHANNELS, UNITS
+
+    kinds = {k for k in UNITS if k != "valid"}
+    out: dict[str, str] = {}
+    for key, unit in dict(units).items():
+        c = "".join(ch for ch in str(key).lower() if ch.isalnum())
+        if c in kinds or c == "time":
+            name, kind = c, c
+        elif c in CHANNELS:
+            name = CHANNELS[c]
+            kind = "time" if name == "t" else name.split("_")[0]
+        elif c + "x" in CHANNELS:
+            name = kind = CHANNELS[c + "x"].split("_")[0]
+        else:
+            raise ValueError(f"strapdown.load: {p}: units: {key!r} is not a channel; expected "
+                             f"one of {', '.join(sorted(kinds))} or a column such as acc_x")
+        if str(unit).strip().lower() not in UNITS[kind]:
+            accepted = ", ".join(sorted(u for u in UNITS[kind] if u))
+            raise ValueError(f"strapdown.load: {p}: units: unknown unit {unit!r} for {key}; "
+                             f"accepted units for {kind}: {accepted}")
+        out[name] = str(unit)
+    return out
+
+
+def _warn_header_units(rec: Recording, units: dict[str, str], p: Path) -> None:
+    """Warn where the header's own unit won over a different ``units=`` entry."""
+    import warnings
+
+    from .strapdown_csv import UNITS
+
+    overruled: dict[tuple[str, str], list[str]] = {}
+    for ch, have in rec.meta.get("file_units", {}).items():
+        kind = "time" if ch == "t" else ch.split("_")[0]
+        given = units.get(ch, units.get(kind))
+        if given is None:
+            continue
+        table = UNITS[kind]
+        if table.get(given.strip().lower()) != table.get(have.strip().lower()):
+            overruled.setdefault((given, have), []).append(ch)
+    for (given, have), chans in overruled.items():
+        warnings.warn(f"{p}: the header gives {', '.join(chans)} in {have}; used that, not the "
+                      f"{given} of units= (units= is for columns without a unit)",
+                      RepairWarning, stacklevel=3)
+
+
+def _warn_other_sensor(rec: Recording, cals: list, names: list[str]) -> None:
+    """Warn when a calibration file names another device than the recording."""
+    import warnings
+
+    from ..calibration import CalibrationWarning
+
+    own = (rec.sensor or "").strip()
+    for c, name in zip(cals, names, strict=True):
+        theirs = (c.sensor or "").strip()
+        if own and theirs and own.lower() != theirs.lower():
+            warnings.warn(f"{name}: a calibration of sensor {theirs!r}, applied to "
+                          f"{rec.source or 'the recording'} of sensor {own!r}; check it is the "
+                          f"same device", CalibrationWarning, stacklevel=3)
 
 
 def reader_options(format: str) -> tuple[str, ...]:
