@@ -180,3 +180,37 @@ def test_a_calibration_of_another_device_is_applied_with_a_warning(tmp_path, pos
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # names differing only in case are the same device
         sd.load(csv, calibration=same)
+
+
+def test_cli_units_twice_for_one_channel_is_an_error(tmp_path, capsys):
+    path, *_ = _bare_csv(tmp_path / "bare.csv")
+    out = tmp_path / "o.csv"
+    assert main(["orient", str(path), "--units", "acc=g,time=ms,gyr=dps", "--units", "acc=mg",
+                 "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--units: acc given twice (g and mg)" in err and "Traceback" not in err
+    # the same unit twice (a folder's --units repeated) is no conflict
+    assert main(["orient", str(path), "--units", "acc=g,time=ms,gyr=dps", "--units", "acc=g",
+                 "-o", str(out)]) == 0
+
+
+def test_calibrating_a_sensor_its_own_file_corrects_warns(tmp_path, poses, capsys):
+    gyr = sd.calibrate_gyroscope(poses.gyr, poses.t, acc=poses.acc)
+    acc = sd.calibrate_accelerometer(poses.acc, poses.t)
+    fg = sd.Calibration.from_results(sensor="imu", gyr=gyr).save(tmp_path / "g.cal.json")
+    fa = sd.Calibration.from_results(sensor="imu", acc=acc).save(tmp_path / "a.cal.json")
+    csv = sd.write_csv(poses, tmp_path / "poses.csv")
+    with pytest.warns(sd.calibration.CalibrationWarning,
+                      match=r"--calibration .*g\.cal\.json already corrects gyr, the sensor "
+                            r"being calibrated"):
+        assert main(["calibrate", "gyro", str(csv), "--calibration", str(fa), "--calibration",
+                     str(fg), "-o", str(tmp_path / "g2.json")]) == 0
+    # what the warning says: the refit of corrected readings finds (almost) no offset
+    again = sd.Calibration.load(tmp_path / "g2.json").sensors["gyr"]["parameters"]["bias"]
+    assert np.abs(again["value"]).max() < 0.1 * np.abs(gyr.bias).max()
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # another sensor's file is what the tutorial does
+        assert main(["calibrate", "gyro", str(csv), "--calibration", str(fa),
+                     "-o", str(tmp_path / "g3.json")]) == 0

@@ -64,7 +64,11 @@ def load_options(args: argparse.Namespace) -> dict:
                     else ""
                 raise ValueError(f"--units: {item!r} is not KIND=UNIT (e.g. acc=g, gyr=deg/s, "
                                  f"time=ms){hint}")
-            units[kind.strip()] = unit.strip()
+            key = kind.strip()
+            if key in units and units[key] != unit.strip():
+                raise ValueError(f"--units: {key} given twice ({units[key]} and "
+                                 f"{unit.strip()}); give one unit per channel")
+            units[key] = unit.strip()
         opts["units"] = units
     rate = getattr(args, "rate", None)
     if rate is not None:
@@ -73,7 +77,31 @@ def load_options(args: argparse.Namespace) -> dict:
         opts["rate"] = rate
     if getattr(args, "calibration", None):
         opts["calibration"] = list(args.calibration)
+        _warn_recalibrating(getattr(args, "sensor", None), opts["calibration"])
     return opts
+
+
+def _warn_recalibrating(sensor: str | None, files: list[str]) -> None:
+    """``strapdown calibrate SENSOR --calibration F``: warn when F already corrects SENSOR,
+    since the new fit then describes what F left over, not the raw sensor, and applying it to
+    raw readings (instead of F) would be wrong."""
+    import warnings
+
+    from ..calibration import Calibration, CalibrationWarning
+
+    key = {"accel": "acc", "gyro": "gyr", "mag": "mag"}.get(sensor or "")
+    if key is None:
+        return
+    for f in files:
+        try:
+            cal = Calibration.load(f)
+        except (OSError, ValueError):
+            continue  # load() reports a missing or broken file with its reason
+        if key in cal.sensors:
+            warnings.warn(f"--calibration {f} already corrects {key}, the sensor being "
+                          f"calibrated: this fit is of the corrected readings (a check of that "
+                          f"file: offsets near zero), not of the raw sensor",
+                          CalibrationWarning, stacklevel=2)
 
 
 def load_inertial(path: str, format: str | None = None, **options) -> Recording:
