@@ -195,8 +195,8 @@ def read(path: Path, *, rate: float | None = None) -> Recording:
                   "axes": "as in the file (x-io sensors are z-up: +g on z at rest)"}
     if first == "time":
         if rate is not None:
-            raise ValueError(f"{src}: rate= given, but the file has a time column; drop "
-                             f"rate=")
+            raise ValueError(f"{src}: rate= (command line: --rate) given, but the file has a "
+                             f"time column, which sets the rate; leave it out")
         tkey = (first_unit or "s").strip().lower()
         if tkey not in _TIME_UNITS:
             raise ReadError(f"time unit {first_unit!r} not understood; understood: "
