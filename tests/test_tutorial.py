@@ -60,3 +60,25 @@ def test_tutorial_calibrate_then_orient_then_track(sessions, capsys):
     out = _cli(capsys, "eval", d / "walk.tum", d / "rig_camera.tum", "--align", "se3")
     ate = float(out.split("ATE 3-D RMSE ")[1].split(" m")[0])
     assert 2.0 < ate < 8.0, ate  # metres off after 28 s: the drift the report names
+
+
+def test_calibrate_all_from_one_tumble_session(sessions, capsys):
+    from strapdown.calibration import Calibration
+
+    d = sessions
+    capsys.readouterr()
+    out = _cli(capsys, "calibrate", "all", d / "sphere.csv", "-o", d / "imu.cal.json")
+    assert "wrote" in out and out.rstrip().endswith("acc, gyr, mag")
+    cal = Calibration.load(d / "imu.cal.json")
+    assert set(cal.sensors) == {"acc", "gyr", "mag"}
+    assert cal.sensors["acc"]["method"] == "multi-position"
+    # the magnetometer was fitted on the corrected accelerometer (its joint fit's note)
+    assert "joint" in cal.sensors["mag"]["method"]
+    _cli(capsys, "orient", d / "walk.csv", "--calibration", d / "imu.cal.json", "-o",
+         d / "all.orient.csv")
+    assert _rms_error(d / "all.orient.csv", d / "walk_truth.csv") < 1.5
+    # six faces cannot support the multi-position fit: refused, the others still written
+    assert main(["calibrate", "all", str(d / "six.csv"), "-o", str(d / "six.cal.json")]) == 1
+    text = capsys.readouterr().out
+    assert "refused: accel" in text
+    assert "acc" not in Calibration.load(d / "six.cal.json").sensors

@@ -1,5 +1,6 @@
 """``strapdown calibrate accel|gyro|mag FILE -o cal.json``: fit, print, judge, write, plot, and
-with ``--report OUT.html`` one self-contained HTML report of the run."""
+with ``--report OUT.html`` one self-contained HTML report of the run. ``calibrate all FILE``:
+the three from one session (a tumble through many attitudes with rests) into one file."""
 
 from __future__ import annotations
 
@@ -14,7 +15,10 @@ from ._common import add_load_options, check_output, check_plot, load_inertial, 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="calibrate a sensor from a recording (JSON file)")
-    p.add_argument("sensor", choices=["accel", "gyro", "mag"], help="sensor to calibrate")
+    p.add_argument("sensor", choices=["accel", "gyro", "mag", "all"],
+                   help="sensor to calibrate; 'all': accelerometer (multi-position), then "
+                        "gyroscope (rests) and magnetometer (ellipsoid) on the corrected "
+                        "accelerometer, from one session into one file")
     p.add_argument("file", help="recording (any format strapdown.load reads)")
     p.add_argument("-o", "--output", help="calibration JSON to write (default: <file>.<sensor>"
                                           ".cal.json here)")
@@ -61,9 +65,62 @@ _QUALITY_UNITS = (("_deg_sqrt_h", "°/√h"), ("_deg_h", "°/h"), ("_rad_s", "ra
 def run(args: argparse.Namespace) -> int:
     from ..report import run_with_report
 
+    if args.sensor == "all":
+        return _calibrate_all(args)
     return run_with_report(args.report,
                            f"strapdown calibrate {args.sensor}: {Path(args.file).name}",
                            lambda rep: _calibrate(args, rep))
+
+
+#: ``calibrate all``: the order of the fits (each later one reads the sensors the earlier ones
+#: corrected) and each one's file suffix.
+_ALL = (("accel", "acc"), ("gyro", "gyr"), ("mag", "mag"))
+
+
+def _calibrate_all(args: argparse.Namespace) -> int:
+    """``calibrate all``: each sensor's fit as ``calibrate SENSOR`` runs it, on the readings the
+    previous fits corrected, written as one calibration file. A refused fit is reported and
+    left out (exit status 1); the others are still written."""
+    import tempfile
+
+    from strapdown.calibration import Calibration
+
+    if args.report:
+        raise ValueError("--report: one report per sensor; run 'strapdown calibrate SENSOR FILE "
+                         "--report OUT.html' for the one you want")
+    if args.method or args.plot:
+        raise ValueError(f"{'--method' if args.method else '--plot'} names one sensor's fit; "
+                         f"with 'all' each sensor uses its default (plots: "
+                         f"<output>.<sensor>.png)")
+    name = Path(args.file).name
+    out = Path(args.output) if args.output else Path(f"{name}.cal.json")
+    check_output(out, "calibration JSON")
+    has_mag = load_inertial(args.file, args.format, **load_options(args)).mag is not None
+    done: list[Path] = []
+    refused: list[str] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for sensor, key in _ALL:
+            if key == "mag" and not has_mag:
+                print("== mag: skipped, the recording has no magnetometer")
+                continue
+            print(f"== {sensor}")
+            ns = argparse.Namespace(**vars(args))
+            ns.sensor, ns.report = sensor, None
+            ns.output = str(Path(tmp) / f"{key}.cal.json")
+            ns.plot = str(out.with_name(f"{out.name.removesuffix('.json')}.{key}.png"))
+            ns.calibration = [*(args.calibration or []), *map(str, done)]
+            if _calibrate(ns, None) == 0:
+                done.append(Path(ns.output))
+            else:
+                refused.append(sensor)
+        if not done:
+            print("nothing calibrated: every fit was refused")
+            return 1
+        cal = Calibration.combine([Calibration.load(f) for f in done])
+        cal.save(out)
+    print(f"wrote {out}: {', '.join(cal.sensors)}"
+          + (f" (refused: {', '.join(refused)})" if refused else ""))
+    return 1 if refused else 0
 
 
 def _settings_rows(fit, used: dict) -> list[tuple[str, object, str]]:
