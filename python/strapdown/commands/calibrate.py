@@ -105,7 +105,7 @@ def _calibrate_all(args: argparse.Namespace) -> int:
                 continue
             print(f"== {sensor}")
             ns = argparse.Namespace(**vars(args))
-            ns.sensor, ns.report = sensor, None
+            ns.sensor, ns.report, ns.part_of = sensor, None, out
             ns.output = str(Path(tmp) / f"{key}.cal.json")
             ns.plot = str(out.with_name(f"{out.name.removesuffix('.json')}.{key}.png"))
             ns.calibration = [*(args.calibration or []), *map(str, done)]
@@ -309,7 +309,8 @@ def _calibrate(args: argparse.Namespace, rep) -> int:
         print(f"  note: {n}")
     print(f"verdict: {verdict}")
     cal.save(out)
-    print(f"wrote {out}")
+    part_of = getattr(args, "part_of", None)
+    print(f"wrote {out}" if part_of is None else f"(goes into {part_of})")
     if plot is not None:
         print(f"wrote {plot}")
     if rep is not None:
