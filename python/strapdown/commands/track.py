@@ -370,14 +370,15 @@ def _batch(args: argparse.Namespace) -> int:
     if not files:
         raise ValueError(f"{', '.join(args.files)}: no recording found (every file was "
                          f"skipped)")
-    out = _output_folder(args.output) if args.output else None
-    if out is not None or args.plot is not None:
+    if args.output or args.plot is not None:
+        # Before the folder is made: a refused run leaves nothing behind.
         seen: dict[str, Path] = {}
         for f in files:
             if f.stem in seen:
                 raise ValueError(f"{seen[f.stem]} and {f} would both write {f.stem}.*; "
                                  f"rename one or track them separately")
             seen[f.stem] = f
+    out = _output_folder(args.output) if args.output else None
     kw = _mode_settings(args)
     opts = load_options(args)
     rows: list[dict] = []
