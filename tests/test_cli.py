@@ -33,6 +33,9 @@ def test_demo_figures_are_physical(tmp_path):
     # recording's disturbed field, which is part of what the demo shows.)
     assert res["madgwick 6-D"]["rest_tilt_rms_deg"] < 2.0
     assert res["tilt"]["rest_tilt_rms_deg"] < 0.5  # eq 3.33 *is* the accelerometer's tilt
+    # the foot INS's claimed 1σ at the end bounds how far its path strays from the straight line
+    foot = res["foot INS"]
+    assert foot["lateral_rms_m"] < foot["claimed_sigma_end_m"] < 2.0
 
 
 @needs_data

@@ -170,6 +170,12 @@ def _navigation(rec, out_dir: Path) -> dict[str, dict]:
           "a path close to\nits start→end line and no height change; the unaided integration "
           "of the report drifts by\nhundreds of metres in 39 s, which is why zero-velocity "
           "updates are needed.")
+    if foot.pos_std is not None:
+        s_end = float(np.hypot(*foot.pos_std[-1, :2]))
+        out["foot INS"]["claimed_sigma_end_m"] = s_end
+        print(f"The foot INS's own claim at the end: horizontal 1σ {s_end:.3f} m (an upper bound: "
+              f"on walks with ground truth its RMS error is 0.04–0.94 of its claim, "
+              f"bench/foot.py).")
     png = plot_trajectory(foot.t, {"foot INS": foot.pos}, out_dir / "demo_track.png",
                           unreliable=~foot.reliable,
                           title="x-IMU on a foot, straight walk: foot INS, top view")
