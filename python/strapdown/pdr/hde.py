@@ -41,13 +41,16 @@ def _grid_strength(H: np.ndarray, w: np.ndarray, s: PdrSettings) -> float:
 
 
 def _eliminate_drift(H: np.ndarray, t_steps: np.ndarray, drift_fitted: bool, drift_lim: float,
-                     s: PdrSettings, notes: list[str]) -> tuple[np.ndarray, float, float]:
+                     s: PdrSettings, notes: list[str]
+                     ) -> tuple[np.ndarray, float, float, np.ndarray]:
     """Step headings ``H`` (rad, at times ``t_steps`` s) after drift elimination (package
     docstring, step 6), the building's dominant direction (rad; NaN when not used) and the
     drift rate (rad/s) removed; ``drift_lim`` rad/s bounds the drift search, ``drift_fitted``
-    says the magnetometer already removed the drift (for ``hde="auto"``). Why HDE was not
-    used is appended to ``notes``."""
+    says the magnetometer already removed the drift (for ``hde="auto"``); last, which steps
+    were snapped to an axis ((len(H),) bool, all False when HDE was not used). Why HDE was
+    not used is appended to ``notes``."""
     hde_drift = 0.0
+    on_axis = np.zeros(len(H), dtype=bool)
     dom = float("nan")
     gw = _grid_weights(H, t_steps, s) if len(H) else np.zeros(0)
     grid = _grid_strength(H, gw, s)
@@ -85,4 +88,5 @@ def _eliminate_drift(H: np.ndarray, t_steps: np.ndarray, drift_fitted: bool, dri
             hde_drift = 0.0
         else:
             H = np.asarray(Hc)
-    return H, dom, hde_drift
+            on_axis = np.asarray(snapped, dtype=bool)
+    return H, dom, hde_drift, on_axis

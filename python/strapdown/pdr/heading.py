@@ -52,6 +52,8 @@ class _MagFit:
     norm_ratio: float        # median field strength / the model's (NaN without a model)
     trusted: bool            # steady and plausible: its heading may overrule HDE's drift
     why: str = ""
+    ref_sigma: float = float("nan")  # rad: standard error of the reference at ``t_mid``
+    t_mid: float = float("nan")      # s: weighted mean time of the samples (the line's centre)
 
 
 def _weighted_median(x: np.ndarray, w: np.ndarray) -> float:
@@ -136,12 +138,13 @@ def _mag_reference(t: np.ndarray, q: np.ndarray, mag: np.ndarray, use: np.ndarra
     trusted = (math.degrees(scatter) < s.mag_trust_deg
                and (not math.isfinite(norm_ratio) or abs(norm_ratio - 1.0) < s.mag_norm_tol))
     if not (fit_drift or (fit_if_trusted and trusted)):
-        return _MagFit(np.full(n, c0), 0.0, sig_p, math.degrees(scatter), norm_ratio, trusted)
+        return _MagFit(np.full(n, c0), 0.0, sig_p, math.degrees(scatter), norm_ratio, trusted,
+                       ref_sigma=scatter / math.sqrt(n_eff), t_mid=tm)
     lim = math.radians(1.0)
     drift = float(np.clip(k * slope, -lim, lim))
     # x is centred on the weighted mean time, so the offset c1 holds for the shrunk slope.
     return _MagFit(c0 + c1 + drift * x, drift, drift_sigma, math.degrees(scatter), norm_ratio,
-                   trusted)
+                   trusted, ref_sigma=scatter / math.sqrt(n_eff), t_mid=tm)
 
 
 def _pointing(q: np.ndarray, pointing: str) -> np.ndarray:

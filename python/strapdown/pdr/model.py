@@ -134,13 +134,21 @@ class Start:
     """The known start: ``pos`` (2,) or (3,) m in the output frame, ``floor`` (int, absolute,
     as the caller numbers floors), ``t`` s on the recording's clock (None: the first sample),
     ``lat_lon_deg`` for the declination, ``heading_deg`` optional known initial heading
-    (counter-clockwise from east) that replaces the magnetometer reference."""
+    (counter-clockwise from east) that replaces the magnetometer reference, and
+    ``heading_std_deg`` its 1σ uncertainty in ° (for ``pos_std``; 5° by default: a direction
+    read off a floor plan or a corridor)."""
 
     pos: Any = (0.0, 0.0)
     floor: int = 0
     t: float | None = None
     lat_lon_deg: tuple[float, float] | None = None
     heading_deg: float | None = None
+    heading_std_deg: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not (_finite(self.heading_std_deg) and self.heading_std_deg >= 0):
+            raise ValueError(f"Start.heading_std_deg must be a number of degrees >= 0, got "
+                             f"{self.heading_std_deg!r}")
 
 
 @dataclass
@@ -156,7 +164,11 @@ class HandheldResult:
     ``mag_trusted`` whether the magnetometer's heading was trusted (steady and plausible),
     ``mag_drift_deg_s`` the gyro's yaw drift °/s (counter-clockwise positive) removed with
     the magnetometer, ``hde_drift_deg_s`` the further drift °/s removed by drift
-    elimination."""
+    elimination; ``pos_std`` (N, 3) m the claimed 1σ of ``pos`` (east, north: the per-step
+    error propagation of :mod:`strapdown.pdr.uncertainty`, relative to the start and to the
+    heading's frame; height: the barometer's, 0 without one), ``steps_snapped`` (K,) bool
+    the steps drift elimination put on an axis, ``heading_prior`` what the heading's error
+    started from (:class:`strapdown.pdr.uncertainty.HeadingPrior`)."""
 
     t: np.ndarray
     pos: np.ndarray
@@ -179,6 +191,9 @@ class HandheldResult:
     mag_trusted: bool = False
     mag_drift_deg_s: float = 0.0
     hde_drift_deg_s: float = 0.0
+    pos_std: np.ndarray | None = None
+    steps_snapped: np.ndarray | None = None
+    heading_prior: Any = None
 
     @property
     def distance(self) -> float:

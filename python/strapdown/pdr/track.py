@@ -23,6 +23,7 @@ from .inputs import _check, _fill_rows, _record_date, _rest_bias, _start_from
 from .length import _lengths
 from .model import G, HandheldResult, PdrSettings, PdrWarning, Start, _warn
 from .steps import _shaken, _tumbling, _walking, detect_steps
+from .uncertainty import STEP_CV_DEFAULT, heading_prior, position_std
 
 
 def track_handheld(rec: Recording, start: Start | dict | None = None, *,
@@ -130,11 +131,13 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
     lat_lon = st.lat_lon_deg
     expect = None
     when = date if date is not None else _record_date(rec)
+    decl_known = declination_deg is not None  # else the heading's north is magnetic
     if declination_deg is None:
         if lat_lon is not None and when is not None:
             try:
                 expect = geomag.magnetic_field(lat_lon[0], lat_lon[1], when)
                 declination_deg = expect.declination_deg
+                decl_known = True
             except ValueError as e:
                 _warn(notes, f"{src}: declination unknown ({e}); using 0°")
                 declination_deg = 0.0
@@ -146,6 +149,7 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
     walking = _walking(t, steps, s.max_interval)
     drift_fitted = mag_trusted = False
     mag_drift = 0.0
+    mf = None  # the magnetometer's fit, when its reference is used (for pos_std)
     # HDE's own drift search: free over ±max_hde_drift_deg_s unless a trusted magnetometer
     # has measured the drift (then only within its uncertainty).
     hde_drift_lim = math.radians(s.max_hde_drift_deg_s)
@@ -183,6 +187,7 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
             ref = np.full(n, -fwd[i0])
             drift_fitted = mag_trusted = False
             mag_drift = 0.0
+            mf = None
         elif mag_trusted:
             hde_drift_lim = s.hde_trust_sigmas * mf.drift_sigma
         else:
@@ -218,7 +223,16 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
     stairs = np.abs(rate[steps]) > s.stairs_rate if ns else np.zeros(0, dtype=bool)
     L = _lengths(t, steps, stairs, vert, fs, s)
     H = _step_headings(psi, steps, i0, int(s.max_interval * fs))
-    H, dom, hde_drift = _eliminate_drift(H, t[steps], drift_fitted, hde_drift_lim, s, notes)
+    H, dom, hde_drift, snapped = _eliminate_drift(H, t[steps], drift_fitted, hde_drift_lim, s,
+                                                  notes)
+    prior = heading_prior(
+        start_heading_std_deg=st.heading_std_deg if st.heading_deg is not None else None,
+        mag_fit=mf, mag_used=mf is not None, mag_trusted=mag_trusted, t0=float(t[i0]),
+        drift_prior_deg_s=s.drift_prior_deg_s, declination_used=decl_known)
+    pos_std = position_std(t, i0, steps, L, H, snapped, prior,
+                           has_height=rec.pressure is not None and fh is not None,
+                           step_cv=s.gait_cv if s.gait_cv is not None else STEP_CV_DEFAULT,
+                           axis_sd=math.radians(s.snap_tol_deg) / math.sqrt(3.0))
 
     # Positions at the samples: linear between step times, the start before the first step.
     p0 = np.zeros(2)
@@ -235,7 +249,8 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
         dominant_deg=math.degrees(dom) if math.isfinite(dom) else float("nan"),
         floor_height=fh, floor_changes=changes, notes=notes, quat_wxyz=q,
         mag_trusted=mag_trusted, mag_drift_deg_s=-math.degrees(mag_drift),
-        hde_drift_deg_s=math.degrees(hde_drift))
+        hde_drift_deg_s=math.degrees(hde_drift), pos_std=pos_std, steps_snapped=snapped,
+        heading_prior=prior)
 
 
 def _regridded(rec: Recording, spread: StepSpread, st: Start, s: PdrSettings,
@@ -266,6 +281,7 @@ def _regridded(rec: Recording, spread: StepSpread, st: Start, s: PdrSettings,
         r, t=t, pos=on_grid(tg, t, r.pos), floor=r.floor[back],
         heading=_wrap(np.interp(t, tg, np.unwrap(r.heading))),
         height=np.interp(t, tg, r.height), steps_index=idx, steps_t=t[idx], quat_wxyz=quat,
+        pos_std=r.pos_std[np.clip(np.searchsorted(tg, t, side="right") - 1, 0, len(tg) - 1)],
         notes=[note, *r.notes])
 
 
@@ -280,7 +296,7 @@ def handheld_trajectory(rec: Recording, start: Start | dict | None = None, *,
     vel = np.gradient(r.pos, r.t, axis=0)
     return Trajectory(t=r.t, pos=r.pos, vel=vel, quat_wxyz=r.quat_wxyz, mode="handheld",
                       source=rec.source, meta={"handheld": r, "notes": r.notes},
-                      floor=r.floor)
+                      floor=r.floor, pos_std=r.pos_std)
 
 
 def calibrate_step_length(rec: Recording, distance_m: float,
