@@ -55,10 +55,12 @@ import numpy as np
 import strapdown as sd
 from strapdown.pdr import calibrate_step_length, checkpoint_errors, track_handheld
 from strapdown.pdr.legs import rest_legs
+from strapdown.pdr.uncertainty import claim_parts
 from strapdown.rotations import quat_rotate
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 G = 9.80665
+CHI2_2_95 = -2.0 * np.log(0.05)  # 95 % quantile of χ² with 2 degrees of freedom
 SHIFTS = (-0.6, -0.3, 0.0, 0.3, 0.6)
 # Rest-to-rest leg integration (round 12): the attitude the acceleration is rotated with, and
 # the rest detector's thresholds at their defaults and ×0.5 / ×2.
@@ -301,6 +303,57 @@ def shifted_errors(rec, r, shift_s: float) -> np.ndarray:
     return _rot_errors(est, np.asarray(cp.pos, dtype=np.float64)[:, :2])
 
 
+def claim_rows(rec, r, kind: str) -> dict[str, np.ndarray]:
+    """Our claimed horizontal 1σ (``pos_std``, east and north combined) at each checkpoint
+    after the first, beside the horizontal error there by the dataset's protocol (IPIN: no
+    floor penalty, the claim is horizontal; Microsoft: after the rotation about the first
+    waypoint), and the claim's length and heading parts alone and whole (``claim_parts``, at
+    the last step before the checkpoint, before the running maximum)."""
+    cp = rec.truth.checkpoints
+    idx = np.clip(np.searchsorted(rec.t, cp.t), 0, len(rec) - 1)[1:]
+    e = checkpoint_errors(rec, r.pos, None, rotate=(kind == "ms"), floor_penalty_m=0.0)
+    sh = np.hypot(r.pos_std[idx, 0], r.pos_std[idx, 1])
+    parts = claim_parts(r)
+    k = np.searchsorted(r.steps_index, idx, side="right") - 1
+    out = {"e": e, "sigma": sh}
+    for name in ("length", "heading", "all"):
+        out[name] = np.where(k >= 0, parts[name][np.maximum(k, 0)], 0.0)
+    return out
+
+
+def _claim_line(name: str, c: dict[str, np.ndarray]) -> str:
+    e, s = c["e"], c["sigma"]
+    ok = s > 0
+    e, s = e[ok], s[ok]
+    if not len(e):
+        return f"{name[:44]:44s} {'-':>4s}"
+    rms = lambda x: float(np.sqrt(np.mean(np.asarray(x) ** 2)))  # noqa: E731
+    inside = float(np.mean(e ** 2 <= CHI2_2_95 * s ** 2 / 2))
+    return (f"{name[:44]:44s} {len(e):4d} {rms(e):8.2f} {rms(s):8.2f} {rms(e) / rms(s):8.2f} "
+            f"{100 * inside:6.0f} % {rms(c['length'][ok]):8.2f} {rms(c['heading'][ok]):8.2f} "
+            f"{rms(c['all'][ok]):8.2f}")
+
+
+def print_claims(claims: dict[str, list[tuple[str, dict]]]) -> None:
+    """The claimed-σ table: per walk and pooled per dataset, RMS error over RMS claimed σ_h
+    (1 honest, < 1 conservative, > 1 overconfident) and the share within the 95 % circle
+    (1.73 σ_h, the circular Gaussian's)."""
+    print()
+    print("How far off, claimed (pos_std) against the error at the checkpoints (protocols "
+          "above; IPIN horizontal only): RMS error / RMS claimed σ_h (1 honest, < 1 "
+          "conservative, > 1 overconfident), share inside the claimed 95 % circle, and the "
+          "RMS of the claim's length and heading parts alone and of the whole claim before "
+          "its running maximum")
+    print(f"{'walk':44s} {'n':>4s} {'RMS e m':>8s} {'RMS σ m':>8s} {'e/σ':>8s} "
+          f"{'in 95%':>8s} {'σ length':>8s} {'σ head':>8s} {'σ no max':>8s}")
+    for kind, rows in claims.items():
+        for name, c in rows:
+            print(_claim_line(name, c))
+        if rows:
+            pooled = {k: np.concatenate([c[k] for _, c in rows]) for k in rows[0][1]}
+            print(_claim_line(f"pooled {kind}", pooled))
+
+
 def leg_rows(rec, r, quat: np.ndarray, gyro_legs: bool = False, **kw) -> list[dict]:
     """Rest-to-rest legs of ``rec`` (``strapdown.pdr.legs.rest_legs`` on our steps ``r``, the
     acceleration rotated by ``quat``): the integrated distance, our step model's chord over
@@ -396,6 +449,7 @@ def main() -> int:
     loo = dict(zip(dict(sets)["ms"], loo_scales(ms_recs) if len(ms_recs) > 1 else [],
                    strict=False))
     decomp = []
+    claims: dict[str, list[tuple[str, dict]]] = {"IPIN": [], "Microsoft": []}
     heads: list[dict[str, np.ndarray]] = []
     checks: list[tuple[str, dict, dict]] = []
     legs: dict[tuple, dict[str, list[dict]]] = {(a, tuple(kw.items())): {}
@@ -427,6 +481,8 @@ def main() -> int:
                                 legs[a, tuple(kw.items())][f.name] = leg_rows(
                                     rec, r, att[a], gyro_legs=a == "gyro-levelled", **kw)
                         e = errors(rec, r.pos, r.floor, kind)
+                        claims["Microsoft" if kind == "ms" else "IPIN"].append(
+                            (f.name, claim_rows(rec, r, kind)))
                         if kind == "ms":
                             decomp.append((f.name, decompose(rec, r.pos[:, :2]),
                                            decompose(rec, baseline(rec))))
@@ -507,6 +563,7 @@ def main() -> int:
         print(f"{name:44s} {'':6s} " + " ".join(f"{c:>16s}" for c in cells))
     for name, ok, n in floors_ok:
         print(f"floors right on {name}: {ok}/{n}")
+    print_claims(claims)
     if drift[10]:
         print(f"plain double integration: displacement from the start after 10 s "
               f"{np.median(drift[10]):.1f} m, after 30 s {np.median(drift[30]):.1f} m (median "
