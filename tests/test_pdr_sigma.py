@@ -154,3 +154,18 @@ def test_start_heading_std_is_checked():
         Start(heading_std_deg=-1.0)
     with pytest.raises(ValueError, match="heading_std_deg"):
         Start(heading_std_deg=float("nan"))
+
+
+def test_pos_std_on_an_irregular_clock():
+    # Tracked on a uniform grid and read back: the claim comes back at the recording's samples
+    # and agrees with the regular walk's.
+    rec, _, _ = synthetic_walk(legs=((20.0, 0.0), (20.0, 90.0)))
+    keep = np.sort(np.random.default_rng(0).choice(len(rec.t), len(rec.t) // 2, replace=False))
+    sub = sd.Recording(t=rec.t[keep], gyr=rec.gyr[keep], acc=rec.acc[keep], mag=rec.mag[keep],
+                       source="irregular")
+    r = quiet(track_handheld, sub, start=Start())
+    full = quiet(track_handheld, rec, start=Start())
+    assert "uniform" in r.notes[0]
+    assert r.pos_std.shape == (len(keep), 3) and np.isfinite(r.pos_std).all()
+    assert np.all(np.diff(r.pos_std, axis=0) >= 0)
+    np.testing.assert_allclose(r.pos_std[-1, :2], full.pos_std[-1, :2], rtol=0.1)

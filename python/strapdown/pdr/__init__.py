@@ -36,7 +36,8 @@
    steps are taken while the height changes.
 
 Only the start (position, floor, time and lat/lon for the declination) is used from any ground
-truth.
+truth. The track's claimed 1σ, ``pos_std`` (N, 3) m, comes from a per-step error propagation
+(:mod:`strapdown.pdr.uncertainty`).
 """
 
 from __future__ import annotations
