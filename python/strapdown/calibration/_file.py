@@ -146,18 +146,21 @@ class Calibration:
         magnetometer correction for a recording without one is skipped with a warning; a
         level-only magnetometer calibration is applied with a warning."""
         rec = replace(recording, meta=dict(recording.meta))
+        where = f"{recording.source}: " if recording.source else ""
         done = []
         for key in ("acc", "gyr", "mag"):
             if key not in self.sensors:
                 continue
             x = getattr(rec, key)
             if x is None:
-                warnings.warn(f"calibration has {key} but the recording has none: skipped",
+                warnings.warn(f"{where}calibration has {key} but the recording has none: "
+                              f"skipped",
                               CalibrationWarning, stacklevel=2)
                 continue
             q = self.sensors[key].get("quality") or {}
             if key == "mag" and q.get("level_only"):
-                warnings.warn("the magnetometer calibration is valid only for level motion",
+                warnings.warn(f"{where}the magnetometer calibration is valid only for level "
+                              f"motion",
                               CalibrationWarning, stacklevel=2)
             setattr(rec, key, self.correct(key, x))
             done.append(f"{key}: {self.sensors[key].get('method', 'unnamed method')}")
