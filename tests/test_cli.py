@@ -51,6 +51,30 @@ def test_orient_writes_csv_and_scores_against_truth(tmp_path, capsys):
     assert arr.shape[1] == 8
     np.testing.assert_allclose(np.linalg.norm(arr[:, 1:5], axis=1), 1.0, atol=1e-6)
     assert png.stat().st_size > 10_000
+    assert "claimed" not in text  # Madgwick claims no uncertainty
+
+
+@needs_data
+def test_orient_mekf_compares_its_claimed_sigma_with_the_error(tmp_path, capsys):
+    import re
+
+    import strapdown as sd
+
+    src = DATA / "broad" / "01_undisturbed_slow_rotation_A.mat"
+    assert main(["orient", str(src), "-o", str(tmp_path / "o.csv")]) == 0
+    text = capsys.readouterr().out
+    m = re.search(r"inclination ([\d.]+)° \(error/σ ([\d.]+)\)", text)
+    assert m and "heading" in text.split("claimed 1σ")[1]
+    # the same figures from the API: RMS of √(σ_e² + σ_n²) and the inclination RMSE
+    rec = sd.load(src)
+    ori = sd.estimate_orientation(rec)
+    sig = np.degrees(np.hypot(ori.sigma[:, 0], ori.sigma[:, 1]))
+    err = sd.orientation_errors(ori.quat_wxyz, rec.truth.quat_wxyz)["inclination"]
+    ok = rec.truth.movement & np.isfinite(err)
+    assert float(m.group(1)) == pytest.approx(np.sqrt(np.mean(sig[ok] ** 2)), abs=0.006)
+    ratio = np.sqrt(np.mean(err[ok] ** 2)) / np.sqrt(np.mean(sig[ok] ** 2))
+    assert float(m.group(2)) == pytest.approx(ratio, abs=0.006)
+    assert 0.3 < ratio < 1.5  # inclination: roughly honest on this trial (0.85)
 
 
 def test_orient_bad_file_exits_nonzero_with_message(tmp_path, capsys):

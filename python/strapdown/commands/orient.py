@@ -121,6 +121,17 @@ def _orient(args: argparse.Namespace, rep) -> int:
         err = sd.orientation_errors(ori.quat_wxyz, tr.quat_wxyz)
         errors = ({f"{label} {k}": err[k] for k in ("total", "heading", "inclination")}
                   if ori.gyro_bias is not None else {args.method: err["total"]})
+        claim = _claimed_attitude(ori, err, mask, rec.mag is not None)
+        if claim:
+            print("its own claimed 1σ over the same samples: " + ", ".join(
+                f"{k} {c:.2f}° (error/σ {e / c:.2f})" for k, (c, e) in claim.items()))
+            if rep is not None:
+                rep.section("The filter's claimed uncertainty").values(
+                    [(f"{k}: RMS claimed 1σ", c, "°") for k, (c, _) in claim.items()]
+                    + [(f"{k}: RMS error / RMS claimed σ", e / c, "") for k, (c, e)
+                       in claim.items()]).note(
+                    "1 is honest, below 1 conservative, above overconfident; inclination σ "
+                    "is √(σ_east² + σ_north²), heading σ is σ_up (9-D only).")
     if args.plot or rep is not None:
         series = {label: euler}
         if tr is not None and tr.quat_wxyz is not None:
@@ -144,3 +155,20 @@ def _orient(args: argparse.Namespace, rep) -> int:
                 "; last panel: error (°) against the file's reference" if errors else "")
             rep.section("Plots").figure(figure_png(plot_orientation, rec.t, series, **kw), cap)
     return 0
+
+
+def _claimed_attitude(ori, err: dict, mask, has_mag: bool) -> dict[str, tuple[float, float]]:
+    """RMS claimed 1σ and RMS error (°) of inclination (σ from east and north) and, in 9-D,
+    heading (σ up) over the scored samples; empty when the method claims no uncertainty."""
+    if ori.sigma is None:
+        return {}
+    sig = np.degrees(np.asarray(ori.sigma, float))
+    parts = {"inclination": (np.hypot(sig[:, 0], sig[:, 1]), err["inclination"])}
+    if has_mag:
+        parts["heading"] = (sig[:, 2], err["heading"])
+    out = {}
+    for name, (s, e) in parts.items():
+        ok = np.asarray(mask, bool) & np.isfinite(s) & np.isfinite(e) & (s > 0)
+        if ok.any():
+            out[name] = (float(np.sqrt(np.mean(s[ok] ** 2))), float(np.sqrt(np.mean(e[ok] ** 2))))
+    return out
