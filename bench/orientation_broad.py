@@ -131,6 +131,39 @@ def our_methods() -> list[Method]:
     return rows
 
 
+def claimed_sigma_table(paths: list[Path]) -> str:
+    """mekf's own claimed 1σ against its error per trial (causal, 9-D and 6-D): RMS error / RMS
+    claimed σ over the scored samples (1 honest, < 1 conservative, > 1 overconfident);
+    inclination σ = √(σ_east² + σ_north²), heading σ = σ_up (9-D only)."""
+    lines = ["mekf's claimed 1σ against its error (RMS error / RMS claimed σ over the scored "
+             "samples; 1 honest, < 1 conservative):",
+             f"{'trial':36s} {'9-D incl':>9s} {'9-D head':>9s} {'6-D incl':>9s}"]
+    ratios: list[list[float]] = []
+    for p in paths:
+        rec = load_trial(p)
+        tr = rec.truth
+        ok0 = np.asarray(tr.movement, bool)
+        if tr.quat_valid is not None:
+            ok0 &= np.asarray(tr.quat_valid, bool)
+        row = []
+        for r, parts in ((rec, ("inclination", "heading")), (without_mag(rec), ("inclination",))):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ori = strapdown.estimate_orientation(r, method="mekf")
+            err = strapdown.orientation_errors(ori.quat_wxyz, tr.quat_wxyz)
+            sig = np.degrees(ori.sigma)
+            for part in parts:
+                s = np.hypot(sig[:, 0], sig[:, 1]) if part == "inclination" else sig[:, 2]
+                ok = ok0 & np.isfinite(err[part]) & np.isfinite(s) & (s > 0)
+                row.append(float(np.sqrt(np.mean(err[part][ok] ** 2))
+                                 / np.sqrt(np.mean(s[ok] ** 2))))
+        ratios.append(row)
+        lines.append(f"{p.stem[:36]:36s} " + " ".join(f"{x:9.2f}" for x in row))
+    med = np.median(np.array(ratios), axis=0)
+    lines.append(f"{'median':36s} " + " ".join(f"{x:9.2f}" for x in med))
+    return "\n".join(lines)
+
+
 def speed_table(paths: list[Path], repeats: int = 7) -> str:
     """Samples per second, best of ``repeats`` (interleaved), on the same arrays in this
     process: VQF's ``updateBatch`` 9-D against our causal 9-D batch (through the public Python
@@ -388,6 +421,9 @@ def main(argv: list[str] | None = None) -> int:
     print("\nrows:")
     for m in methods:
         print(f"  {m.key:24s} {m.note}")
+    if any(m.key.startswith("mekf") for m in methods):
+        print()
+        print(claimed_sigma_table(paths))
     if not args.no_speed:
         print()
         print(speed_table(paths))
