@@ -31,6 +31,7 @@ from .orientation import (
     estimate_orientation,
     estimate_orientation_many,
 )
+from .orientation_eval import OrientationEvaluation, evaluate_orientation
 from .recording import Checkpoints, Recording, Truth
 from .simulate import ImuModel, Motion, RigRecording, simulate, simulate_rig
 from .trajectory import Trajectory
@@ -47,4 +48,4 @@ __all__ = ["Checkpoints", "ReadError", "Recording", "Truth", "__version__", "bro
            "Calibration", "CalibrationError", "MagCalibration", "calibrate_accelerometer",
            "calibrate_gyroscope", "calibrate_magnetometer",
            "DetectorSettings", "Evaluation", "FootSettings", "StrapdownSettings", "Trajectory",
-           "evaluate", "track", "FootTracker"]
+           "evaluate", "track", "FootTracker", "OrientationEvaluation", "evaluate_orientation"]

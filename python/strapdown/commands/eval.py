@@ -1,4 +1,6 @@
-"""``strapdown eval EST REF``: score a trajectory file against a reference."""
+"""``strapdown eval EST REF``: score a trajectory file against a reference; with
+``--orientation``, an orientation estimate (a ``strapdown orient`` CSV or a TUM file) against a
+reference orientation (BROAD protocol errors)."""
 
 from __future__ import annotations
 
@@ -49,6 +51,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "the one with the highest peak correlation)")
     p.add_argument("--rpe-m", type=positive, default=1.0, help="RPE distance in m (default 1)")
     p.add_argument("--rpe-s", type=positive, default=1.0, help="RPE time in s (default 1)")
+    p.add_argument("--orientation", nargs="?", const="absolute", choices=("absolute", "yaw"),
+                   help="score orientations instead of positions: ESTIMATE a 'strapdown orient' "
+                        "CSV or a TUM file, REFERENCE any file with reference orientations "
+                        "(BROAD .mat, TUM); 'absolute' (default) compares sensor→ENU as is, "
+                        "'yaw' first removes one heading offset (a camera's world frame, a 6-D "
+                        "estimate)")
     p.add_argument("--plot", metavar="PNG", help="top view / height / error over time")
     p.add_argument("--report", metavar="HTML", help="also write a self-contained HTML report: "
                    "the files, the settings, the metrics, the plot and every warning")
@@ -100,6 +108,35 @@ def _offset_rows(off) -> list[tuple]:
     return rows
 
 
+def _eval_orientation(args: argparse.Namespace, rep) -> int:
+    """``eval --orientation``: BROAD-protocol errors of an orientation estimate."""
+    import strapdown as sd
+
+    from ..orientation_eval import evaluate_orientation, read_orientation
+
+    for flag, given in (("--plot", args.plot), ("--time-offset", args.time_offset),
+                        ("--align", args.align != "se3")):
+        if given:
+            raise ValueError(f"{flag} belongs to position scoring; with --orientation give "
+                             f"'--orientation yaw' to remove a heading offset")
+    t, q = read_orientation(args.estimate)
+    ref = sd.load(args.reference, format=args.format)
+    ev = evaluate_orientation((t, q), ref, align="yaw" if args.orientation == "yaw" else "none")
+    print(f"{args.estimate} against {args.reference}")
+    print(ev.summary())
+    if rep is not None:
+        from ..report import recording_rows
+
+        r = ev.rmse()
+        rep.section("Estimate").values([("file", args.estimate, ""), ("samples", len(t), "")])
+        rep.section("Reference").values(recording_rows(ref, args.reference))
+        rep.section("Orientation errors").values(
+            [("samples scored", ev.n, ""), ("heading offset removed", ev.yaw_offset_deg, "°"),
+             ("total RMSE", r["total"], "°"), ("heading RMSE", r["heading"], "°"),
+             ("inclination RMSE", r["inclination"], "°")])
+    return 0
+
+
 def _eval(args: argparse.Namespace, rep) -> int:
     import numpy as np
 
@@ -109,6 +146,8 @@ def _eval(args: argparse.Namespace, rep) -> int:
     from ..plots_nav import plot_trajectory
     from ..report import evaluation_section, figure_png, recording_rows
 
+    if args.orientation:
+        return _eval_orientation(args, rep)
     if args.plot:
         check_plot(args.plot)
     _require_trajectory(args.estimate)
