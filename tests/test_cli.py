@@ -296,3 +296,18 @@ def test_track_scores_a_non_pyshoe_reference_with_se3(capsys):
     assert main(["track", str(src), "--mode", "strapdown"]) == 0
     out = capsys.readouterr().out
     assert "alignment se3" in out and "alignment pyshoe" not in out
+
+
+def test_version_and_python_m(capsys):
+    import subprocess
+    import sys
+
+    import strapdown as sd
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"strapdown {sd.__version__}"
+    r = subprocess.run([sys.executable, "-m", "strapdown", "orient", "/no/such/file.csv"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "no such file" in r.stderr

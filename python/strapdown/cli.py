@@ -20,6 +20,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="strapdown",
         description="Raw 9-DoF IMU readings to orientation and trajectories, with evaluation.")
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"strapdown {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for cmd in COMMANDS:
         cmd.register(sub)
