@@ -72,22 +72,14 @@ def load_trial(path: Path) -> Recording:
 
 def delayed_reference(rec: Recording, delay_s: float) -> Recording:
     """``rec`` with its reference orientation (and validity) resampled at ``t − delay_s``."""
+    from strapdown.orientation_eval import interpolate_quat
+
     tr = rec.truth
-    q = np.asarray(tr.quat_wxyz, dtype=float)
-    ok = np.isfinite(q).all(axis=1)
+    q = np.array(tr.quat_wxyz, dtype=float)
     if tr.quat_valid is not None:
-        ok &= np.asarray(tr.quat_valid, dtype=bool)
-    t = rec.t
-    ts = t - delay_s
-    i = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 2)
-    frac = (ts - t[i]) / (t[i + 1] - t[i])
-    inside = (frac >= 0.0) & (frac <= 1.0) & ok[i] & ok[i + 1]
-    q0, q1 = q[i], q[i + 1].copy()
-    # q and −q are the same orientation: interpolate along the shorter arc.
-    q1[np.einsum("ij,ij->i", q0, q1) < 0] *= -1
-    qi = (1 - frac)[:, None] * q0 + frac[:, None] * q1
-    qi /= np.linalg.norm(qi, axis=1, keepdims=True)
-    qi[~inside] = np.nan
+        q[~np.asarray(tr.quat_valid, dtype=bool)] = np.nan
+    qi = interpolate_quat(rec.t, q, rec.t - delay_s)
+    inside = np.isfinite(qi).all(axis=1)
     return replace(rec, truth=replace(tr, quat_wxyz=qi, quat_valid=inside))
 
 

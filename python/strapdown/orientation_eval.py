@@ -23,7 +23,7 @@ from .metrics import orientation_errors
 from .rotations import quat_multiply
 
 __all__ = ["ORIENTATION_ALIGNMENTS", "OrientationEvaluation", "evaluate_orientation",
-           "read_orientation"]
+           "interpolate_quat", "read_orientation"]
 
 ORIENTATION_ALIGNMENTS = ("none", "yaw")
 
@@ -83,9 +83,11 @@ def read_orientation(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return t, q
 
 
-def _interp_quat(t: np.ndarray, q: np.ndarray, ts: np.ndarray, max_gap_s: float
-                 ) -> np.ndarray:
-    """``q`` (sensor → ENU at times ``t``) at times ``ts``; NaN outside ``t`` or across a gap."""
+def interpolate_quat(t: np.ndarray, q: np.ndarray, ts: np.ndarray,
+                     max_gap_s: float = math.inf) -> np.ndarray:
+    """``q`` (N, 4) wxyz at times ``t`` (s, increasing) interpolated at times ``ts``:
+    normalised linear interpolation along the shorter arc; NaN outside ``t``, across a gap
+    longer than ``max_gap_s`` s, or next to a non-finite row of ``q``."""
     i = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 2)
     span = t[i + 1] - t[i]
     frac = np.divide(ts - t[i], span, out=np.full_like(ts, np.nan), where=span > 0)
@@ -157,7 +159,7 @@ def evaluate_orientation(est: Any, ref: Any, *, align: str = "none",
     t_r, q_r, mask, what = _reference(ref)
     if len(t_e) < 2:
         raise ValueError("evaluate_orientation: the estimate has fewer than 2 samples")
-    qi = _interp_quat(t_e, q_e, t_r, max_gap_s)
+    qi = interpolate_quat(t_e, q_e, t_r, max_gap_s)
     ok = np.isfinite(qi).all(axis=1) & np.isfinite(q_r).all(axis=1)
     if mask is not None:
         ok &= mask
