@@ -145,6 +145,80 @@ def test_truncated_last_line_ending_in_separator(tmp_path):
     assert len(rec) == 5
 
 
+def _fixed_decimals_csv(path, n: int, ending: str):
+    """A logger writing 4 decimals everywhere, the last value of the last row ``9.80``."""
+    rows = [f"{i / 100:.4f},0.0100,-0.0200,0.0300,0.1000,0.2000,9.8066" for i in range(n)]
+    path.write_text("\n".join([HEADER, *rows, f"{n / 100:.4f},0.0100,-0.0200,0.0300,"
+                                              f"0.1000,0.2000,9.80"]) + ending)
+    return path
+
+
+def test_last_line_cut_inside_its_last_number_is_dropped(tmp_path):
+    # the file stops without a line break inside 9.8066: all 7 fields are there, the last one
+    # with 2 of its 4 decimals; read as 9.80 it would be a 0.07 m/s² step in the last sample
+    p = _fixed_decimals_csv(tmp_path / "walk.csv", 20, ending="")
+    rec, msgs = _read_warns(p, r"walk\.csv line 22: the file ends inside this line without a "
+                               r"line break, and its last value '9\.80' has 2 decimals where "
+                               r"the earlier rows have 4: cut off inside the number")
+    assert len(rec) == 20
+    np.testing.assert_array_equal(rec.acc[:, 2], 9.8066)
+    assert msgs[0] in rec.meta["repairs"]
+
+
+def test_last_line_that_ends_with_a_line_break_is_kept_as_written(tmp_path):
+    # the same values, but the writer ended the line: 9.80 is what it wrote
+    p = _fixed_decimals_csv(tmp_path / "walk.csv", 20, ending="\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec = sdcsv.read(p)
+    assert len(rec) == 21 and rec.acc[-1, 2] == 9.80
+
+
+@pytest.mark.parametrize("last", ["9.8066", "9.80661"])
+def test_complete_last_line_without_a_line_break_is_kept(tmp_path, last):
+    # as many decimals as the earlier rows (or more): nothing says it was cut
+    p = _fixed_decimals_csv(tmp_path / "walk.csv", 20, ending="")
+    p.write_text(p.read_text().removesuffix("9.80") + last)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec = sdcsv.read(p)
+    assert len(rec) == 21 and rec.acc[-1, 2] == float(last)
+
+
+def test_shortest_repr_rows_without_a_final_line_break_are_kept(tmp_path):
+    # write_csv's repr floats vary in length, so a short last value proves nothing
+    rows = _rows(10)
+    p = _write(tmp_path / "walk.csv", rows)
+    p.write_text(p.read_text().rstrip("\n"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec = sdcsv.read(p)
+    np.testing.assert_array_equal(rec.t, [r[0] for r in rows])
+
+
+def test_xio_last_line_cut_inside_its_last_number_is_dropped(tmp_path):
+    from strapdown.io import xio
+
+    p = _ximu(tmp_path / "x.csv", [3 + 2 * i for i in range(10)])
+    text = p.read_text().replace(",0,0,0,1\n", ",0,0,0,1.000\n")
+    p.write_text(text.removesuffix("1.000\n") + "1.0")
+    with pytest.warns(RepairWarning, match=r"x\.csv: last line 11: the file ends inside this "
+                                           r"line .* '1\.0' has 1 decimals where the earlier "
+                                           r"rows have 3.*; dropped"):
+        rec = xio.read(p)
+    assert len(rec) == 9
+
+
+def test_tum_last_pose_cut_inside_its_last_number_is_dropped(tmp_path):
+    p = tmp_path / "traj.tum"
+    poses = [f"{0.1 * i:.6f} {0.5 * i:.6f} 0.000000 0.000000 0.000000 0.000000 0.000000 "
+             f"1.000000" for i in range(10)]
+    p.write_text("\n".join(poses) + "\n" + poses[-1].replace("0.900000", "1.000000")[:-5])
+    with pytest.warns(RepairWarning, match=r"traj\.tum line 11: the file ends inside this line"):
+        traj = tum.read(p)
+    assert len(traj.t) == 10
+
+
 def test_non_monotonic_timestamps(tmp_path):
     rows = _rows(10)
     rows[4], rows[5] = rows[5], rows[4]

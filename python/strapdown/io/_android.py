@@ -21,13 +21,16 @@ def last_line(lines: list[str]) -> int:
 
 
 def split_group(lines: list[str], idx: list[int], sep: str, nfields: int, *, source: str,
-                last: int) -> tuple[list[str], np.ndarray, list[str]]:
+                last: int, text_ends_line: bool = True
+                ) -> tuple[list[str], np.ndarray, list[str]]:
     """The lines ``idx`` (0-based indices into ``lines``, one tag's readings) split into
     ``nfields`` fields each (more are allowed and ignored): ``(tokens, 1-based line numbers,
     repair notes)`` as :func:`strapdown.io._clean.split_fields`, whose truncated-last-line
-    repair applies when a reading is on line ``last``."""
+    repair applies when a reading is on line ``last`` (``text_ends_line``: whether the file
+    ends with a line break, see :func:`strapdown.io._clean.ends_line`)."""
     return split_fields([lines[i] for i in idx], sep, nfields, source=source,
-                        line_numbers=np.asarray(idx) + 1, last_line=last, allow_extra=True)
+                        line_numbers=np.asarray(idx) + 1, last_line=last, allow_extra=True,
+                        text_ends_line=text_ends_line)
 
 
 def rotation_vector_quat(xyz: np.ndarray) -> np.ndarray:

@@ -223,6 +223,46 @@ def clean_time_series(
 # --- shared helpers for text readers ---------------------------------------------------------
 
 
+def ends_line(text: str) -> bool:
+    """Whether ``text`` ends with a line break (trailing blanks aside). Every logger and
+    writer read here ends its lines with one, so a file that stops without one was cut off
+    while a line was being written: possibly inside its last number."""
+    tail = text[len(text.rstrip()):]
+    return "\n" in tail or "\r" in tail
+
+
+def _decimals(token: str) -> int | None:
+    """Digits after the decimal point of a plain number token; None when that says nothing
+    about its length (exponent notation, nan/inf, text)."""
+    tok = token.strip().lstrip("+-")
+    head, _, frac = tok.partition(".")
+    if not (head + frac).isdigit():
+        return None
+    return len(frac)
+
+
+#: Earlier rows compared with the last one to tell a cut number from a complete one.
+_CUT_CONTEXT_ROWS = 50
+
+
+def cut_last_value(rows: list[str], sep: str) -> str | None:
+    """Why the last row of a file that ends without a line break was cut inside its last
+    field, or None when it looks complete. A writer with a fixed number of decimals gives
+    every earlier row's last field the same count; fewer in the last row is a cut number
+    (``9.80`` of ``9.8066``). With varying counts (shortest-repr writers) nothing can be told
+    and the row is kept."""
+    last = _decimals(rows[-1].rsplit(sep, 1)[-1])
+    earlier = {_decimals(r.rsplit(sep, 1)[-1]) for r in rows[-1 - _CUT_CONTEXT_ROWS:-1] if r}
+    if last is None or len(earlier) != 1:
+        return None
+    (d0,) = earlier
+    if d0 is None or last >= d0:
+        return None
+    return (f"the file ends inside this line without a line break, and its last value "
+            f"{rows[-1].rsplit(sep, 1)[-1].strip()!r} has {last} decimals where the earlier rows "
+            f"have {d0}: cut off inside the number")
+
+
 def split_fields(
     rows: list[str],
     sep: str,
@@ -232,14 +272,17 @@ def split_fields(
     line_numbers: np.ndarray,
     last_line: int | None = None,
     allow_extra: bool = False,
+    text_ends_line: bool = True,
 ) -> tuple[list[str], np.ndarray, list[str]]:
     """Split text rows into a flat token list of ``nfields`` per row.
 
     ``line_numbers`` (N,) gives each row's 1-based file line. A row with fewer fields (or an
     empty final field) that is the file's last line (``last_line``) is a logger cut off
-    mid-line: it is dropped with a :class:`RepairWarning` naming the line. Any other row with
-    the wrong number of fields raises ReadError naming the line; with ``allow_extra`` rows may
-    carry more fields than needed (the extra ones are ignored).
+    mid-line: it is dropped with a :class:`RepairWarning` naming the line; so is a complete
+    looking last line cut inside its last number (:func:`cut_last_value`) when the file does
+    not end with a line break (``text_ends_line`` False, see :func:`ends_line`). Any other
+    row with the wrong number of fields raises ReadError naming the line; with
+    ``allow_extra`` rows may carry more fields than needed (the extra ones are ignored).
 
     Returns ``(tokens, line_numbers, notes)`` for the kept rows.
     """
@@ -247,9 +290,14 @@ def split_fields(
     notes: list[str] = []
     if rows and last_line is not None and int(lines[-1]) == last_line:
         parts = rows[-1].split(sep)
+        why = None
         if len(parts) < nfields or (len(parts) == nfields and parts[-1].strip() == ""):
-            msg = (f"{source} line {last_line}: last line is truncated ({len(parts)} of "
-                   f"{nfields} fields: {rows[-1][:60]!r}); dropped, as from a logger cut off")
+            why = f"last line is truncated ({len(parts)} of {nfields} fields"
+        elif not text_ends_line and (cut := cut_last_value(rows, sep)):
+            why = f"{cut} ({len(parts)} fields"
+        if why:
+            msg = (f"{source} line {last_line}: {why}: {rows[-1][:60]!r}); dropped, as from "
+                   f"a logger cut off")
             notes.append(msg)
             warnings.warn(msg, RepairWarning, stacklevel=2)
             rows, lines = rows[:-1], lines[:-1]

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._clean import RepairWarning, clean_time_series, shorten
+from ._clean import RepairWarning, clean_time_series, cut_last_value, shorten
 from ._mat5 import mat5_problem
 
 __all__ = [
@@ -309,13 +309,16 @@ def scalar(data: dict, name: str, path: Path) -> float:
 # ---------------------------------------------------------------- CSV
 
 def parse_table(lines: list[str], *, path: Path, first_line: int, names: list[str],
-                sep: str = ",", allow_empty: bool = False
+                sep: str = ",", allow_empty: bool = False, text_ends_line: bool = True
                 ) -> tuple[np.ndarray, list[str], np.ndarray]:
     """Parse numeric CSV rows into an (N, len(names)) float64 array.
 
-    ``lines`` are the data lines (header removed), ``first_line`` the 1-based file line of
-    ``lines[0]`` (for messages), ``names`` the column names. Blank lines are skipped. A last
-    line with fewer fields (a recording cut off mid-write) is dropped with a warning; any other
+    ``lines`` are the data lines (header removed, running to the file's end),
+    ``first_line`` the 1-based file line of ``lines[0]`` (for messages), ``names`` the column
+    names. Blank lines are skipped. A last line with fewer fields (a recording cut off
+    mid-write), or cut inside its last number when the file does not end with a line break
+    (``text_ends_line`` False; :func:`strapdown.io._clean.cut_last_value`), is dropped with a
+    warning; any other
     row with the wrong field count, or a field that is not a number, raises ReadError naming
     the line and column. Empty fields are NaN when ``allow_empty`` (counted in the notes),
     else an error. Returns the array and the repair notes.
@@ -334,6 +337,11 @@ def parse_table(lines: list[str], *, path: Path, first_line: int, names: list[st
     if rows and rows[-1].count(sep) < ncol - 1:
         msg = (f"{path}: last line {lineno(len(rows) - 1)} has {rows[-1].count(sep) + 1} of "
                f"{ncol} fields (recording cut off?); dropped")
+        notes.append(msg)
+        warnings.warn(msg, RepairWarning, stacklevel=3)
+        rows = rows[:-1]
+    elif rows and not text_ends_line and (cut := cut_last_value(rows, sep)):
+        msg = f"{path}: last line {lineno(len(rows) - 1)}: {cut}; dropped"
         notes.append(msg)
         warnings.warn(msg, RepairWarning, stacklevel=3)
         rows = rows[:-1]

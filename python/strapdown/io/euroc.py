@@ -89,6 +89,7 @@ from ._clean import (
     RepairWarning,
     column_floats,
     column_ns,
+    ends_line,
     interpolate_onto,
     slerp_onto,
     split_fields,
@@ -218,7 +219,8 @@ def _read_table(path: Path, need: tuple[str, ...], optional: tuple[tuple[str, ..
     line_no = np.asarray(keep, dtype=np.int64) + 1
     nf = len(names)
     tokens, line_no, notes = split_fields(rows, ",", nf, source=str(path), line_numbers=line_no,
-                                          last_line=int(line_no[-1]))
+                                          last_line=int(line_no[-1]),
+                                          text_ends_line=ends_line(text))
     if not tokens:
         raise ReadError("no complete data rows", path=path)
     ns = column_ns(tokens, nf, names.index("timestamp"), name="timestamp", source=str(path),

@@ -42,6 +42,7 @@ from ._clean import (
     clean_time_series,
     column_floats,
     common_span,
+    ends_line,
     interpolate_onto,
     shorten,
     slerp_onto,
@@ -192,6 +193,7 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE",
         elif ln[:1] != "%" and ln.strip():
             odd.append(i)
     last = last_line(lines)
+    ends = ends_line(text)
     for tag in ("ACCE", "GYRO"):
         if len(groups.get(tag, ())) < 2:
             raise ReadError(f"no {tag} lines (found {len(groups.get(tag, ()))}); an IPIN logfile "
@@ -205,7 +207,8 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE",
 
     def table(tag: str) -> tuple[list[str], np.ndarray, int]:
         nf = _FIELDS[tag]
-        tokens, lno, n = split_group(lines, groups[tag], ";", nf, source=name, last=last)
+        tokens, lno, n = split_group(lines, groups[tag], ";", nf, source=name, last=last,
+                              text_ends_line=ends)
         notes.extend(n)
         return tokens, lno, nf
 
@@ -349,7 +352,8 @@ def read(path: Path, *, clock: str = "auto", base: str = "ACCE",
 
     checkpoints = None
     if "POSI" in groups:
-        checkpoints, building = _checkpoints(lines, groups, name, last, notes, facts, t)
+        checkpoints, building = _checkpoints(lines, groups, name, last, notes, facts, t,
+                                            ends=ends)
         if building is not None:
             extra["posi_building"] = building
     truth = Truth(checkpoints=checkpoints, extra=extra) if checkpoints or extra else None
@@ -436,8 +440,9 @@ def _warn(notes: list[str], msg: str) -> None:
 
 
 def _checkpoints(lines, groups, name, last, notes, facts,
-                 t) -> tuple[Checkpoints | None, np.ndarray | None]:
-    tokens, lno, n = split_group(lines, groups["POSI"], ";", 7, source=name, last=last)
+                 t, *, ends: bool) -> tuple[Checkpoints | None, np.ndarray | None]:
+    tokens, lno, n = split_group(lines, groups["POSI"], ";", 7, source=name, last=last,
+                              text_ends_line=ends)
     notes.extend(n)
     if not tokens:
         return None, None

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..recording import Checkpoints, Recording, Truth
+from ._clean import ends_line
 from ._common import (
     FLIP_YZ,
     G0,
@@ -114,7 +115,8 @@ def read(path: Path, *, node: str | None = None, time_unit: str | None = None,
     h = _find_header(lines, path)
     names = [c.strip() for c in lines[h].split(",")]
     data, notes, line_no = parse_table(lines[h + 1:], path=path, first_line=h + 2,
-                                       names=names, allow_empty=True)
+                                       names=names, allow_empty=True,
+                                       text_ends_line=ends_line(text))
     if len(data) == 0:
         raise ReadError("no data rows after the header", path=path)
 

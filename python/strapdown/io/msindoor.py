@@ -34,6 +34,7 @@ from ._clean import (
     clean_time_series,
     column_floats,
     common_span,
+    ends_line,
     interpolate_onto,
     shorten,
     slerp_onto,
@@ -122,6 +123,7 @@ def read(path: Path) -> Recording:
             elif ln.strip():
                 odd.append(i)
     last = last_line(lines)
+    ends = ends_line(text)
     if last and not text.endswith(("\n", "\r")) and (last - 1) not in odd:
         # a file cut off inside a line's type name leaves an unknown 'TYPE_ACC'
         tag = lines[last - 1].split("\t", 2)[1] if "\t" in lines[last - 1] else ""
@@ -144,7 +146,8 @@ def read(path: Path) -> Recording:
         warnings.warn(msg, RepairWarning, stacklevel=2)
 
     def table(tag: str, nf: int) -> tuple[list[str], np.ndarray]:
-        tokens, lno, n = split_group(lines, groups[tag], "\t", nf, source=name, last=last)
+        tokens, lno, n = split_group(lines, groups[tag], "\t", nf, source=name, last=last,
+                              text_ends_line=ends)
         notes.extend(n)
         return tokens, lno
 

@@ -69,6 +69,7 @@ from ..recording import Recording
 from ._clean import (
     clean_time_series,
     column_floats,
+    ends_line,
     shorten,
     split_fields,
 )
@@ -233,7 +234,7 @@ def _read_table(text: str, label: str, set_name: str, notes: list[str]) -> list[
         rows = [r.replace(",", ".") for r in rows]  # decimal comma
     tokens, lno, n = split_fields(rows, sep, len(headers), source=label,
                                   line_numbers=np.asarray(numbers, dtype=np.int64),
-                                  last_line=len(lines))
+                                  last_line=len(lines), text_ends_line=ends_line(text))
     notes.extend(n)
     # older versions pad a shorter column with empty fields, newer ones with NaN
     tokens = [tok if tok.strip() else "NaN" for tok in tokens]

@@ -93,7 +93,14 @@ import numpy as np
 
 from ..recording import Recording, Truth
 from ..rotations import convert_orientation, quat_conj, quat_rotate
-from ._clean import clean_time_series, column_floats, column_ns, shorten, split_fields
+from ._clean import (
+    clean_time_series,
+    column_floats,
+    column_ns,
+    ends_line,
+    shorten,
+    split_fields,
+)
 from ._common import G0, ReadError, repair
 from ._phone import (
     ZIP_ERRORS,
@@ -190,7 +197,7 @@ def _table(text: str, label: str, want: tuple[str, ...], notes: list[str],
     nf = len(names)
     tokens, lno, n = split_fields(rows, ",", nf, source=label,
                                   line_numbers=np.asarray(numbers, dtype=np.int64),
-                                  last_line=len(lines))
+                                  last_line=len(lines), text_ends_line=ends_line(text))
     notes.extend(n)
     tokens = [tok if tok.strip() else "NaN" for tok in tokens]
     ns = column_ns(tokens, nf, names.index("time"), name="time", source=label,

@@ -26,7 +26,13 @@ from typing import Any
 import numpy as np
 
 from ..recording import Recording
-from ._clean import RepairWarning, clean_time_series, column_floats, split_fields
+from ._clean import (
+    RepairWarning,
+    clean_time_series,
+    column_floats,
+    ends_line,
+    split_fields,
+)
 from ._common import ReadError, decode_text, read_bytes
 
 __all__ = ["CHANNELS", "UNITS", "FORMAT_TAG", "read", "sniff", "write_csv"]
@@ -220,7 +226,8 @@ def read(path: Path, *, units: Mapping[str, str] | None = None) -> Recording:
         raise ReadError("header only, no samples after it", path=name, line=h + 1)
     nf = len(cols)
     tokens, line_no, notes = split_fields(rows, sep, nf, source=name, line_numbers=line_no,
-                                          last_line=int(line_no[-1]))
+                                          last_line=int(line_no[-1]),
+                                          text_ends_line=ends_line(text))
     if not tokens:
         raise ReadError("no complete samples after the header", path=name, line=h + 1)
 

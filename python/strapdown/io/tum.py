@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..recording import Recording, Truth
-from ._clean import RepairWarning, clean_time_series, column_floats, split_fields
+from ._clean import RepairWarning, clean_time_series, column_floats, ends_line, split_fields
 from ._common import ReadError, decode_text, read_bytes
 
 __all__ = ["COLUMNS", "FORMAT", "DESCRIPTION", "read", "read_tum", "sniff", "write_tum"]
@@ -83,7 +83,8 @@ def _read(path: Path):
         raise ReadError("no poses (empty or only comments); expected lines "
                         "'timestamp tx ty tz qx qy qz qw'", path=name)
     tokens, line_no, notes = split_fields(rows, " ", 8, source=name, line_numbers=line_no,
-                                          last_line=int(line_no[-1]))
+                                          last_line=int(line_no[-1]),
+                                          text_ends_line=ends_line(text))
     if not tokens:
         raise ReadError("no complete poses", path=name)
     cols = [column_floats(tokens, 8, j, name=c, source=name, line_numbers=line_no)

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..recording import Recording
+from ._clean import ends_line
 from ._common import (
     G0,
     ReadError,
@@ -170,7 +171,8 @@ def read(path: Path, *, rate: float | None = None) -> Recording:
             layout[j] = (chan, "xyz".index(axis), units[key])
         file_units[chan] = unit
 
-    data, notes, line_no = parse_table(lines[1:], path=path, first_line=2, names=headers)
+    data, notes, line_no = parse_table(lines[1:], path=path, first_line=2, names=headers,
+                                       text_ends_line=ends_line(text))
     if len(data) == 0:
         raise ReadError("no data rows after the header", path=path, line=2)
 
