@@ -26,6 +26,7 @@ from . import (
     strapdown_csv,
     tum,
     xio,
+    xsens,
 )
 from ._clean import RepairWarning
 from ._common import ReadError, is_hdf5, is_mat5, mat_variables, read_head
@@ -36,9 +37,10 @@ __all__ = ["READERS", "ReadError", "RepairWarning", "formats", "load", "read_tum
            "reader_options", "write_csv", "write_tum"]
 
 # Tried in this order by load(): the binary formats first, then the text formats whose
-# headers are most specific (x-io's named columns would also pass the strapdown CSV sniffer).
+# headers are most specific (x-io's and Xsens' named columns would also pass the strapdown CSV
+# sniffer).
 READERS: tuple[ModuleType, ...] = (broad, pyshoe, lord, xio, ipin, msindoor, euroc, tum,
-                                    phyphox, sensorlogger, strapdown_csv)
+                                    phyphox, sensorlogger, xsens, strapdown_csv)
 
 
 def _name(mod: ModuleType) -> str:
