@@ -41,9 +41,17 @@ def mt_manager(path: Path, n: int = 300, *, sep: str = "\t", stf0: int = 123_456
                pc0: int = 500, drop: tuple[int, ...] = (), gyr_deg: bool = False,
                gyr_name_unit: str | None = None, comments: list[str] | None = None,
                stf: bool = True, pressure: float | None = None, frame: str = "ENU",
-               decimal_comma: bool = False, orientation: str = "quat") -> dict:
-    """An MT Manager ASCII export of :func:`motion` (SampleTimeFine in 10 kHz ticks)."""
+               decimal_comma: bool = False, orientation: str = "quat",
+               noise_seed: int | None = None) -> dict:
+    """An MT Manager ASCII export of :func:`motion` (SampleTimeFine in 10 kHz ticks);
+    ``noise_seed``: readings with white noise and a gyro bias (the returned truth is not)."""
     m = motion(n, frame=frame)
+    acc, gyr, mag = m["acc"], m["gyr"], m["mag"]
+    if noise_seed is not None:
+        rng = np.random.default_rng(noise_seed)
+        gyr = gyr + [0.004, -0.003, 0.002] + rng.normal(0, 0.005, gyr.shape)
+        acc = acc + rng.normal(0, 0.05, acc.shape)
+        mag = mag + rng.normal(0, 0.01, mag.shape)
     step = int(round(10_000 / FS))
     gyr_col = [f"Gyr_{a}" + (f" ({gyr_name_unit})" if gyr_name_unit else "") for a in "XYZ"]
     cols = ["PacketCounter", "SampleTimeFine", "Acc_X", "Acc_Y", "Acc_Z", *gyr_col,
@@ -57,12 +65,12 @@ def mt_manager(path: Path, n: int = 300, *, sep: str = "\t", stf0: int = 123_456
         "// Start Time: Unknown", f"// Update Rate: {FS:.1f}Hz", "// Filter Profile: human (46.1)",
         "// Option Flags: AHS Disabled ICC Disabled ", "// Firmware Version: 4.0.2"]
     lines = head + [sep.join(cols)]
-    gyr = np.degrees(m["gyr"]) if gyr_deg else m["gyr"]
+    gyr = np.degrees(gyr) if gyr_deg else gyr
     for i in range(n):
         if i in drop:
             continue
         ori = m["quat"][i] if orientation == "quat" else m["euler"][i]
-        vals = [*m["acc"][i], *gyr[i], *m["mag"][i], *ori]
+        vals = [*acc[i], *gyr[i], *mag[i], *ori]
         if pressure is not None:
             vals.append(pressure)
         nums = [f"{v:.9f}" for v in vals]
@@ -373,10 +381,11 @@ def test_a_dot_file_with_mt_manager_ticks_is_caught(tmp_path: Path):
 
 
 def test_mekf_on_an_xsens_file_gives_the_inclination(tmp_path: Path):
-    """The MEKF on a 20 s MT Manager file (a.u. magnetometer, as Xsens writes it) follows the
-    closed-form motion: inclination error below 0.5° after 2 s, heading below 2°."""
+    """The MEKF on a 20 s MT Manager file (a.u. magnetometer as Xsens writes it; gyro noise
+    0.005 rad/s and a 0.005 rad/s bias, acc noise 0.05 m/s², mag noise 1 %) follows the
+    closed-form motion: inclination error below 1° after 2 s, total below 3°."""
     p = tmp_path / "mt.txt"
-    m = mt_manager(p, n=2000)
+    m = mt_manager(p, n=2000, noise_seed=7)
     rec, _ = load(p)
     ori = sd.estimate_orientation(rec, method="mekf")
     est = Rotation.from_quat(ori.quat_wxyz[:, [1, 2, 3, 0]])
@@ -384,5 +393,5 @@ def test_mekf_on_an_xsens_file_gives_the_inclination(tmp_path: Path):
     up_true = m["rot"].inv().apply([0, 0, 1])
     incl = np.degrees(np.arccos(np.clip(np.sum(up_est * up_true, axis=1), -1, 1)))
     total = np.degrees((est * m["rot"].inv()).magnitude())
-    assert incl[200:].max() < 0.5, incl[200:].max()
-    assert total[200:].max() < 2.0, total[200:].max()
+    assert incl[200:].max() < 1.0, incl[200:].max()
+    assert total[200:].max() < 3.0, total[200:].max()

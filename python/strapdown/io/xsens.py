@@ -81,7 +81,7 @@ from typing import Any
 import numpy as np
 
 from ..recording import Recording, Truth
-from ._clean import shorten, split_fields
+from ._clean import ends_line, shorten, split_fields
 from ._common import G0, ReadError, check_plausible, clean, decode_text, read_bytes, repair
 
 FORMAT = "xsens"
@@ -281,7 +281,8 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
         raise ReadError("no data rows after the header", path=path, line=h + 1)
     last = numbers[-1]
     tokens, line_no, notes = split_fields(rows, sep, nf, source=src,
-                                          line_numbers=np.asarray(numbers), last_line=last)
+                                          line_numbers=np.asarray(numbers), last_line=last,
+                                          text_ends_line=ends_line(text))
     if not len(line_no):
         raise ReadError("no complete data rows after the header", path=path, line=h + 1)
     tokens = [tok.strip().strip('"') for tok in tokens]
