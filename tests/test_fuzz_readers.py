@@ -594,6 +594,54 @@ def spec_sensorlogger_ios_zip(tmp: Path) -> Spec:
                      _sl_rows)
 
 
+def _xsens_rows(sep: str) -> Callable[[bytes], int | None]:
+    def rows(d: bytes) -> int | None:
+        lines = _text_lines(d)
+        h = next((i for i, ln in enumerate(lines) if ln.startswith("PacketCounter")), None)
+        return None if h is None else _csv_rows(lines, h, sep, skip_hash=False, empty_ok=True,
+                                                int_first=True)
+    return rows
+
+
+def spec_xsens_mt() -> Spec:
+    """An MT Manager ASCII export: ``//`` comments, tab separated, SampleTimeFine 10 kHz ticks
+    wrapping at 2³² inside the file, a 16-bit PacketCounter wrapping too, an empty UTC column.
+    (No magnetometer: its a.u. always warn, which would switch the row count off.)"""
+    n = 40
+    m = _motion(n, 15)
+    lines = ["// Start Time: Unknown", "// Update Rate: 100.0Hz", "// Filter Profile: General",
+             "// Firmware Version: 1.8.2",
+             "PacketCounter\tSampleTimeFine\tUTC_Nano\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\t"
+             "Gyr_Z\tQuat_q0\tQuat_q1\tQuat_q2\tQuat_q3\tPressure\tStatusWord"]
+    for i in range(n):
+        vals = [*m["acc"][i], *m["gyr"][i], 1.0, 0.0, 0.0, 0.0]
+        lines.append("\t".join([f"{(65520 + i) % 65536:05d}", str((2**32 - 2000 + 100 * i)
+                                                                  % 2**32), "",
+                                 *(f"{v:.6f}" for v in vals), f"{101325.0 + i:.2f}", "3"]))
+    return Spec("xsens", "MT_0370C3F8_000.txt", ("\n".join(lines) + "\n").encode(),
+                _xsens_rows("\t"), sep="\t", data_line=lambda ln: ln[:1].isdigit(),
+                header=lambda lines: [i for i, ln in enumerate(lines)
+                                      if ln.startswith(("//", "PacketCounter"))])
+
+
+def spec_xsens_dot() -> Spec:
+    """A Movella DOT CSV: the app's preamble, ", " separated rows, µs ticks, gyro deg/s."""
+    n = 40
+    m = _motion(n, 16)
+    lines = ["sep=,", "DeviceTag:,fuzz", "FirmwareVersion:,2.0.0", "OutputRate:,60Hz",
+             "StartTime: ,2021-08-20_20:21:13_829 GMT+8", "\u00a9 Xsens Technologies B. V. 2021",
+             "", "PacketCounter,SampleTimeFine,Quat_W,Quat_X,Quat_Y,Quat_Z,Acc_X,Acc_Y,Acc_Z,"
+             "Gyr_X,Gyr_Y,Gyr_Z,Status"]
+    for i in range(n):
+        vals = [1.0, 0.0, 0.0, 0.0, *m["acc"][i], *np.degrees(m["gyr"][i])]
+        lines.append(", ".join([str(i + 1), str(3343444552 + 16667 * i),
+                                *(f"{v:.6f}" for v in vals), "0"]))
+    return Spec("xsens", "fuzz_D4CA6EF17860_20210830.csv", ("\n".join(lines) + "\n").encode(),
+                _xsens_rows(","), data_line=lambda ln: ln[:1].isdigit(),
+                header=lambda lines: [i for i, ln in enumerate(lines)
+                                      if ln.startswith("PacketCounter")])
+
+
 # ------------------------------------------------------------------ the mutations
 
 
@@ -944,6 +992,8 @@ SPECS: dict[str, Callable[[Path], Spec]] = {
     "phyphox-csv": lambda tmp: spec_phyphox_csv(),
     "sensorlogger-zip": spec_sensorlogger_zip,
     "sensorlogger-ios-zip": spec_sensorlogger_ios_zip,
+    "xsens-mt-manager": lambda tmp: spec_xsens_mt(),
+    "xsens-dot": lambda tmp: spec_xsens_dot(),
 }
 #: Fixed seeds (not hash(): that changes between runs).
 SEEDS = {name: 1000 + k for k, name in enumerate(SPECS)}
@@ -960,7 +1010,7 @@ def _write(tmp: Path, k: int, spec: Spec, data: bytes) -> Path:
 
 #: The formats this file fuzzes (readers added later need a valid file written above).
 FUZZED = {"broad", "pyshoe", "lord", "xio", "ipin", "msindoor", "euroc", "tum", "strapdown_csv",
-          "phyphox", "sensorlogger"}
+          "phyphox", "sensorlogger", "xsens"}
 
 
 def test_every_format_is_covered(tmp_path: Path):
