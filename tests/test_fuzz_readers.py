@@ -1,8 +1,8 @@
 """Every reader of ``strapdown.load`` against damaged files (deterministic fuzzing).
 
 For each format of ``strapdown.io.READERS`` named in ``FUZZED`` (the nine readers of the first
-releases and the two phone apps'; gzip, MATLAB v5 compressed and v7.3 variants too) a small
-valid file is written from synthetic data, then ~40 seeded mutations of it (truncation
+releases, the two phone apps' and Xsens'; gzip, MATLAB v5 compressed and v7.3 variants too) a
+small valid file is written from synthetic data, then ~40 seeded mutations of it (truncation
 mid-line / mid-number, a byte flipped, deleted or inserted, a line duplicated or deleted, a
 number replaced by text / empty / ``nan`` / ``1e999``, a field removed from one row, the
 header removed or repeated, CRLF, a UTF-8 BOM, trailing garbage, all zeros; for the
