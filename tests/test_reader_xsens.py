@@ -56,8 +56,9 @@ def mt_manager(path: Path, n: int = 300, *, sep: str = "\t", stf0: int = 123_456
     gyr_col = [f"Gyr_{a}" + (f" ({gyr_name_unit})" if gyr_name_unit else "") for a in "XYZ"]
     cols = ["PacketCounter", "SampleTimeFine", "Acc_X", "Acc_Y", "Acc_Z", *gyr_col,
             "Mag_X", "Mag_Y", "Mag_Z"]
-    cols += (["Quat_q0", "Quat_q1", "Quat_q2", "Quat_q3"] if orientation == "quat"
-             else ["Roll", "Pitch", "Yaw"])
+    mat_names = [f"Mat[{r}][{c}]" for c in (1, 2, 3) for r in (1, 2, 3)]  # as MTw exports
+    cols += {"quat": ["Quat_q0", "Quat_q1", "Quat_q2", "Quat_q3"],
+             "euler": ["Roll", "Pitch", "Yaw"], "mat": mat_names}[orientation]
     if pressure is not None:
         cols.append("Pressure")
     cols.append("StatusWord")
@@ -69,7 +70,10 @@ def mt_manager(path: Path, n: int = 300, *, sep: str = "\t", stf0: int = 123_456
     for i in range(n):
         if i in drop:
             continue
-        ori = m["quat"][i] if orientation == "quat" else m["euler"][i]
+        if orientation == "mat":  # R_GS, column by column
+            ori = Rotation.from_quat(m["quat"][i, [1, 2, 3, 0]]).as_matrix().T.ravel()
+        else:
+            ori = m["quat"][i] if orientation == "quat" else m["euler"][i]
         vals = [*acc[i], *gyr[i], *mag[i], *ori]
         if pressure is not None:
             vals.append(pressure)
@@ -172,6 +176,26 @@ def test_euler_orientation_and_forced_frame(tmp_path: Path):
     assert "frame= given" in ex["device_orientation_check"]["result"]
     turn = Rotation.from_euler("z", 90, degrees=True) * m["rot"]
     assert angle_deg(ex["device_quat_wxyz"], turn).max() < 1e-5
+
+
+def test_rotation_matrix_and_a_conjugated_quaternion(tmp_path: Path):
+    p = tmp_path / "mt.txt"
+    m = mt_manager(p, orientation="mat", frame="NWU")
+    ex = load(p)[0].truth.extra
+    assert ex["device_orientation_check"]["source"] == "Mat[r][c] columns"
+    assert "q is sensor → NWU" in ex["device_orientation_check"]["result"]
+    assert angle_deg(ex["device_quat_wxyz"], m["rot"]).max() < 1e-5
+    # quaternions written the other way round (G → sensor): the data say so
+    mt_manager(p)
+    lines = p.read_text().splitlines()
+    for k in range(6, len(lines)):
+        f = lines[k].split("\t")
+        f[12:15] = [str(-float(v)) for v in f[12:15]]
+        lines[k] = "\t".join(f)
+    p.write_text("\n".join(lines) + "\n")
+    ex = load(p)[0].truth.extra
+    assert "q conjugated" in ex["device_orientation_check"]["result"]
+    assert angle_deg(ex["device_quat_wxyz"], m["rot"]).max() < 1e-5
 
 
 def test_sample_time_fine_wraps_at_2_32_and_after_one_day(tmp_path: Path):

@@ -609,10 +609,10 @@ def _file_quat(cols: dict, floats) -> tuple[np.ndarray | None, str, np.ndarray |
         if all(k in cols for k in keys):
             euler = np.column_stack([floats(k) for k in keys])
             break
-    for keys in (("quat_q0", "quat_q1", "quat_q2", "quat_q3"),
-                 ("quat_w", "quat_x", "quat_y", "quat_z")):
-        if all(k in cols for k in keys):
-            return np.column_stack([floats(k) for k in keys]), "Quat columns", euler
+    for qkeys in (("quat_q0", "quat_q1", "quat_q2", "quat_q3"),
+                  ("quat_w", "quat_x", "quat_y", "quat_z")):
+        if all(k in cols for k in qkeys):
+            return np.column_stack([floats(k) for k in qkeys]), "Quat columns", euler
     mat_keys = [f"mat[{r}][{c}]" for r in (1, 2, 3) for c in (1, 2, 3)]
     if all(k in cols for k in mat_keys):
         from ..rotations import matrix_to_quat
@@ -654,12 +654,14 @@ def _device_orientation(cols: dict, floats, kept: np.ndarray, acc: np.ndarray,
         extra["device_roll_pitch_yaw_deg"] = euler[kept]
     check: dict[str, Any] = {"source": source, "rows_without_unit_quaternion": int((~ok).sum())}
     extra["device_orientation_check"] = check
-    ref = _reference_frame(q, ok, acc, mag, frame, check)
+    ref, flip = _reference_frame(q, ok, acc, mag, frame, check)
     if ref is None:
         return extra
-    from ..rotations import convert_orientation
+    from ..rotations import convert_orientation, quat_conj
 
     c = np.where(ok[:, None], q, np.array([1.0, 0.0, 0.0, 0.0]))
+    if flip:
+        c = quat_conj(c)
     enu = c if ref == "ENU" else convert_orientation(c, ref, "ENU")
     extra["device_quat_wxyz"] = np.where(ok[:, None], enu, np.nan)
     extra["device_quat_valid"] = ok.copy()
@@ -668,39 +670,51 @@ def _device_orientation(cols: dict, floats, kept: np.ndarray, acc: np.ndarray,
 
 
 def _reference_frame(q: np.ndarray, ok: np.ndarray, acc: np.ndarray, mag: np.ndarray | None,
-                     frame: str | None, check: dict) -> str | None:
+                     frame: str | None, check: dict) -> tuple[str | None, bool]:
     """The frame the file's ``q`` (sensor → G, as Xsens documents) maps into, from the data
-    (or ``frame``); None when the data do not settle it (``check`` says why)."""
-    from ..rotations import quat_rotate
+    (or ``frame``), and whether ``q`` had to be conjugated for it (the data contradict the
+    documented direction); None when the data do not settle it (``check`` says why)."""
+    from ..rotations import quat_conj, quat_rotate
 
     if frame is not None:
         check["result"] = f"q is sensor → {frame} (frame= given); converted to sensor → ENU"
-        return frame
+        return frame, False
     with np.errstate(invalid="ignore", over="ignore"):
         norm = np.linalg.norm(np.where(np.isfinite(acc), acc, 0.0), axis=1)
         sel = ok & np.isfinite(acc).all(axis=1) & (np.abs(norm - G0) < 1.5)
     if sel.sum() < 10:
         check["result"] = "too few samples near 1 g to check the reference frame; not converted"
-        return None
-    up = quat_rotate(q[sel], acc[sel] / norm[sel, None])[:, 2]
-    to_up = float(np.degrees(np.median(np.arccos(np.clip(up, -1.0, 1.0)))))
-    check["gravity_to_z_median_deg"] = to_up
-    if to_up < 10.0:
-        vertical = "up"
-    elif to_up > 170.0:
-        vertical = "down"
-    else:
-        check["result"] = ("the file's q does not turn the specific force onto the vertical "
-                           "(not sensor → ENU/NWU/NED as documented); not converted")
-        return None
+        return None, False
+    f = acc[sel] / norm[sel, None]
+
+    def vertical_deg(qq: np.ndarray) -> float:
+        z = quat_rotate(qq, f)[:, 2]
+        return float(np.degrees(np.median(np.arccos(np.clip(z, -1.0, 1.0)))))
+
+    def off(deg: float) -> float:  # from the nearer of up and down
+        return min(deg, 180.0 - deg)
+
+    stored = vertical_deg(q[sel])
+    conj = vertical_deg(quat_conj(q[sel]))
+    check["gravity_to_z_median_deg"] = {"as stored": stored, "conjugated": conj}
+    flip = off(stored) >= 10.0 and off(conj) < 10.0
+    to_up = conj if flip else stored
+    if off(to_up) >= 10.0:
+        check["result"] = ("neither the file's q nor its conjugate turns the specific force "
+                           "onto the vertical (not sensor → ENU/NWU/NED); not converted")
+        return None, False
+    qq = quat_conj(q) if flip else q
+    vertical = "up" if to_up < 90.0 else "down"
+    how = "q conjugated (the data contradict the documented sensor → G)" if flip else "q"
     if mag is None or (selm := sel & np.isfinite(mag).all(axis=1)).sum() < 10:
         if vertical == "down":
-            check["result"] = "q is sensor → NED (gravity down, no magnetometer to check north)"
-            return "NED"
-        check["result"] = ("q is sensor → a z-up frame; no magnetometer to check its heading "
-                           "axes: assumed the documented default ENU")
-        return "ENU"
-    m = quat_rotate(q[selm], mag[selm])
+            check["result"] = (f"{how} is sensor → NED (gravity down; no magnetometer to check "
+                               f"north); converted to sensor → ENU")
+            return "NED", flip
+        check["result"] = (f"{how} is sensor → a z-up frame; no magnetometer to check its "
+                           f"heading axes: assumed the documented default ENU")
+        return "ENU", flip
+    m = quat_rotate(qq[selm], mag[selm])
     with np.errstate(invalid="ignore", divide="ignore"):
         h = m[:, :2] / np.maximum(np.linalg.norm(m[:, :2], axis=1, keepdims=True), 1e-12)
     phi = math.degrees(math.atan2(float(h[:, 1].mean()), float(h[:, 0].mean())))
@@ -712,7 +726,7 @@ def _reference_frame(q: np.ndarray, ok: np.ndarray, acc: np.ndarray, mag: np.nda
     if ref is None:
         check["result"] = (f"magnetic north at {phi:.0f}° from the frame's x axis: not ENU, NWU "
                            f"or NED (a heading reset?); not converted")
-        return None
-    check["result"] = (f"q is sensor → {ref} (gravity {vertical}, magnetic north "
+        return None, False
+    check["result"] = (f"{how} is sensor → {ref} (gravity {vertical}, magnetic north "
                        f"{phi:.0f}° from x); converted to sensor → ENU")
-    return ref
+    return ref, flip
