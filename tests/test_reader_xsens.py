@@ -391,6 +391,26 @@ def test_dot_euler_variant_wrap_and_dropped_packet(tmp_path: Path):
     assert angle_deg(ex["device_quat_wxyz"], m["rot"][np.arange(240) != 100]).max() < 1e-5
 
 
+def test_dot_delta_quantities_give_rate_and_specific_force(tmp_path: Path):
+    """A "high fidelity" export (dq, dv over each 1/60 s output interval): gyr =
+    rotvec(dq)/dt, acc = dv/dt, the DOT manual's formula."""
+    n, fs = 120, 60.0
+    m = motion(n, fs)
+    dq = Rotation.from_rotvec(np.tile(W / fs, (n, 1))).as_quat()[:, [3, 0, 1, 2]]
+    dq[::2] *= -1.0  # the same rotation with w < 0
+    dv = m["acc"] / fs
+    p = tmp_path / "dot.csv"
+    rows = [", ".join([str(i), str(1000 + round(i * 1e6 / fs)), *(f"{v:.12f}" for v in dq[i]),
+                       *(f"{v:.12f}" for v in dv[i]), "0"]) for i in range(n)]
+    p.write_text("sep=,\nOutputRate:,60Hz\n\nPacketCounter,SampleTimeFine,dq_W,dq_X,dq_Y,"
+                 "dq_Z,dv[1],dv[2],dv[3],Status\n" + "\n".join(rows) + "\n")
+    rec, warned = load(p)
+    assert warned == [] and "rotvec(dq) / dt" in rec.meta["from_increments"]
+    np.testing.assert_allclose(rec.gyr, m["gyr"], atol=1e-9)
+    np.testing.assert_allclose(rec.acc, m["acc"], atol=1e-8)
+    assert list(rec.meta["extra_columns"]) == ["Status"]
+
+
 def test_a_dot_file_with_mt_manager_ticks_is_caught(tmp_path: Path):
     """The tick rate is checked against the stated rate: a DOT file forced as MT Manager
     (10 kHz) keeps the DOT's µs ticks, with a warning."""

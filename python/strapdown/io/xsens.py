@@ -130,7 +130,7 @@ def _names(line: str, sep: str) -> list[str]:
 def _plain(name: str) -> tuple[str, str | None]:
     """``"Gyr_X (deg/s)"`` → ``("gyr_x", "deg/s")``; lower case, unit None when absent."""
     m = _UNIT_IN_NAME.match(name)
-    if m and not _MAT.match(name.lower()):
+    if m and not m["unit"].strip().isdigit():  # dv[1], Mat[1][2]: indices, not units
         return m["name"].strip().lower(), m["unit"].strip()
     return name.strip().lower(), None
 
@@ -305,27 +305,30 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
 
     comments = "\n".join(preamble)
     file_units: dict[str, str] = {}
+    meta: dict[str, Any] = {"format": FORMAT, "export": kind, "file_units": file_units,
+                            "encoding": encoding}
+    stated_rate = _stated_rate(comments)
+    t_raw, pc, time_meta = _time_base(cols, col, names, kind, stated_rate, opts["rate"], src,
+                                      line_no, notes)
     acc = _triad("acc", cols, floats, units, file_units, None, src, h)
     gyr = _triad("gyr", cols, floats, units, file_units, _gyr_unit(comments, opts, kind, src, h,
                                                                   units, notes), src, h)
     if acc is None or gyr is None:
+        acc, gyr = _from_increments(cols, floats, acc, gyr, stated_rate, t_raw, file_units,
+                                    meta)
+    if acc is None or gyr is None:
         have = ", ".join(n for n in names if n) or "none"
         raise ReadError(f"no {'Acc_X/Y/Z' if acc is None else 'Gyr_X/Y/Z'} columns (the "
                         f"export holds: {have}); strapdown needs the calibrated accelerometer "
-                        f"and gyroscope: tick Acceleration and Rate of Turn in MT Manager's "
-                        f"export settings, or record the Movella DOT in a measurement mode "
-                        f"with Acc and Gyr", path=path, line=h + 1)
-    meta: dict[str, Any] = {"format": FORMAT, "export": kind, "file_units": file_units,
-                            "encoding": encoding}
+                        f"and gyroscope (or their increments dv, dq): tick Acceleration and "
+                        f"Rate of Turn in MT Manager's export settings, or record the Movella "
+                        f"DOT in a measurement mode with Acc and Gyr", path=path, line=h + 1)
     mag, mag_ut = _magnetometer(cols, floats, units, file_units, opts["mag_field_ut"], src,
                                 notes, meta)
     pressure = None
     if "pressure" in cols:
         pressure = _pressure(floats("pressure"), units.get("pressure"), file_units, src, notes)
 
-    stated_rate = _stated_rate(comments)
-    t_raw, pc, time_meta = _time_base(cols, col, names, kind, stated_rate, opts["rate"], src,
-                                      line_no, notes)
     t, ch, valid, more, kept = clean(t_raw, {"gyr": gyr, "acc": acc, "mag": mag,
                                              "pressure": pressure},
                                      source=src, line_numbers=line_no)
@@ -378,7 +381,8 @@ _USED_KEYS = {f"{k}_{a}" for k in ("acc", "gyr", "mag", "euler") for a in "xyz"}
 
 def _used(key: str) -> bool:
     """Columns read into the recording or truth.extra (the rest go to extra_columns)."""
-    return key in _USED_KEYS or key.startswith("quat_") or bool(_MAT.match(key))
+    return (key in _USED_KEYS or key.startswith("quat_") or bool(_MAT.match(key))
+            or any(key in k for k in _DQ + _DV))
 
 
 def _options(src: str, rate, gyr_unit, mag_field_ut, frame, export) -> dict[str, Any]:
@@ -457,6 +461,47 @@ def _triad(kind: str, cols: dict, floats, units: dict, file_units: dict, unit: s
     file_units[kind] = unit
     with np.errstate(over="ignore", invalid="ignore"):
         return np.column_stack([floats(k) for k in keys]) * f
+
+
+_DQ = (("dq_w", "dq_x", "dq_y", "dq_z"), ("oriinc_q0", "oriinc_q1", "oriinc_q2", "oriinc_q3"),
+       ("oriinc_w", "oriinc_x", "oriinc_y", "oriinc_z"))
+_DV = (("dv[1]", "dv[2]", "dv[3]"), ("velinc_x", "velinc_y", "velinc_z"))
+
+
+def _from_increments(cols: dict, floats, acc, gyr, stated: float | None, t_raw: np.ndarray,
+                     file_units: dict, meta: dict) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """acc = dv / dt and gyr = rotvec(dq) / dt from the strapdown-integrated increments of one
+    output interval dt (the DOT manual's formula; dt = 1 / the stated output rate, else the
+    median sample period): only for the channel the file lacks."""
+    dq = next((k for k in _DQ if all(c in cols for c in k)), None)
+    dv = next((k for k in _DV if all(c in cols for c in k)), None)
+    if (acc is None and dv is None) or (gyr is None and dq is None):
+        return acc, gyr
+    if stated is not None:
+        dt = 1.0 / stated
+    else:
+        steps = np.diff(t_raw)
+        steps = steps[steps > 0]
+        if not len(steps):
+            return acc, gyr
+        dt = float(np.median(steps))
+    how = []
+    with np.errstate(invalid="ignore", over="ignore"):
+        if acc is None and dv is not None:
+            acc = np.column_stack([floats(k) for k in dv]) / dt
+            file_units["acc"] = "m/s per interval (dv)"
+            how.append("acc = dv / dt")
+        if gyr is None and dq is not None:
+            q = np.column_stack([floats(k) for k in dq])
+            vec = np.linalg.norm(q[:, 1:], axis=1)
+            angle = 2.0 * np.arctan2(vec, np.abs(q[:, 0]))
+            axis = np.sign(q[:, :1] + (q[:, :1] == 0)) * q[:, 1:] / np.where(vec > 0, vec, 1.0)[
+                :, None]
+            gyr = axis * (angle / dt)[:, None]
+            file_units["gyr"] = "quaternion increment per interval (dq)"
+            how.append("gyr = rotvec(dq) / dt")
+    meta["from_increments"] = f"{', '.join(how)} with dt = {dt:.6g} s (one output interval)"
+    return acc, gyr
 
 
 def _magnetometer(cols: dict, floats, units: dict, file_units: dict, field_ut: float | None,
