@@ -32,7 +32,13 @@ tick rate``: exact), checked against the stated update rate; without SampleTimeF
 from the PacketCounter (unwrapped) and the update rate (``rate=`` if the file states none).
 PacketCounter gaps are reported (RepairWarning: how many packets are missing and where), not
 filled. Rows whose accelerometer reads exactly 0, 0, 0 (the DOT app writes such a first row)
-are kept with ``valid`` False and a warning.
+are kept with ``valid`` False and a warning. An export without ``Acc_*``/``Gyr_*`` but with
+the strapdown-integrated increments (DOT ``dq_W..Z``, ``dv[1..3]``; MT Manager
+``OriInc_*``, ``VelInc_*``) gives ``acc = dv / dt`` and ``gyr = rotvec(dq) / dt`` over one
+output interval ``dt`` (the DOT manual's formula; ``meta["from_increments"]``); one with only
+orientation and free acceleration (the DOT's sensor-fusion modes) is refused: gravity-free
+acceleration cannot feed a filter. Other columns (``FreeAcc_*``, ``Status``, ``UTC_*``,
+``Temperature``, a DOT ``Label``) are kept in ``meta["extra_columns"]``.
 
 Magnetometer: Xsens' a.u. are **not µT**. By default they are kept as they are,
 ``meta["file_units"]["mag"] = "a.u."``, with a RepairWarning: the orientation filters use
