@@ -256,6 +256,9 @@ def test_gyro_in_deg_s_from_the_header(tmp_path: Path):
     # a file that says nothing: gyr_unit= (default rad/s for MT Manager)
     mt_manager(p, gyr_deg=True)
     np.testing.assert_allclose(load(p, gyr_unit="deg/s")[0].gyr, m["gyr"], atol=1e-9)
+    np.testing.assert_allclose(load(p, units={"gyr": "deg/s"})[0].gyr, m["gyr"], atol=1e-9)
+    with pytest.raises(ValueError, match="only gyr"):
+        sd.load(p, units={"acc": "g"})
     assert np.abs(load(p)[0].gyr - np.degrees(m["gyr"])).max() < 1e-9
     # the header's own unit wins over a contradicting option, with a warning
     mt_manager(p, gyr_deg=True, gyr_name_unit="deg/s")

@@ -81,6 +81,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -245,7 +246,7 @@ def _unwrap(v: np.ndarray, moduli: tuple[int, ...], limit: float) -> tuple[np.nd
 
 def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
          mag_field_ut: float | None = None, frame: str | None = None,
-         export: str | None = None) -> Recording:
+         export: str | None = None, units: Mapping[str, str] | None = None) -> Recording:
     """Read an MT Manager ASCII export or a Movella DOT CSV (see the module docstring).
 
     ``rate`` (Hz) the sample rate of files without SampleTimeFine values (default: the
@@ -254,10 +255,21 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
     DOT); ``mag_field_ut`` µT per a.u. to convert the magnetometer to µT (default: kept in
     a.u.); ``frame`` the device orientation's reference frame ``"ENU"``, ``"NWU"`` or
     ``"NED"`` (default: checked on the data); ``export`` ``"mt-manager"`` or ``"dot"`` to
-    override which exporter wrote the file (it sets the default tick rate and gyro unit).
+    override which exporter wrote the file (it sets the default tick rate and gyro unit);
+    ``units`` ``{"gyr": "deg/s"}`` the same as ``gyr_unit`` (the command line's ``--units``).
     """
     path = Path(path)
     src = str(path)
+    if units:
+        extra_keys = [k for k in units if str(k).strip().lower() not in ("gyr", "gyro")]
+        if extra_keys:
+            raise ValueError(f"{src}: units: {extra_keys[0]!r} cannot be set for an Xsens "
+                             f"export (its header fixes the other units); only gyr, e.g. "
+                             f"gyr=deg/s")
+        given = next(iter(units.values()))
+        if gyr_unit is not None and str(given).strip().lower() != str(gyr_unit).strip().lower():
+            raise ValueError(f"{src}: units gyr={given} and gyr_unit={gyr_unit} disagree")
+        gyr_unit = given
     opts = _options(src, rate, gyr_unit, mag_field_ut, frame, export)
     text, encoding = decode_text(read_bytes(path), path)
     lines = text.splitlines()
