@@ -307,13 +307,13 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
     comma = sep != "," and any("," in tok for tok in tokens[:200]) and not any(
         "." in tok for tok in tokens[:200])
     cols: dict[str, int] = {}
-    units: dict[str, str] = {}
+    col_units: dict[str, str] = {}
     for j, n in enumerate(names):
         p, u = _plain(n)
         if p and p not in cols:
             cols[p] = j
             if u:
-                units[p] = u
+                col_units[p] = u
 
     def col(key: str) -> list[str]:
         return tokens[cols[key]::nf]
@@ -328,9 +328,9 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
     stated_rate = _stated_rate(comments)
     t_raw, pc, time_meta = _time_base(cols, col, names, kind, stated_rate, opts["rate"], src,
                                       line_no, notes)
-    acc = _triad("acc", cols, floats, units, file_units, None, src, h)
-    gyr = _triad("gyr", cols, floats, units, file_units, _gyr_unit(comments, opts, kind, src, h,
-                                                                  units, notes), src, h)
+    acc = _triad("acc", cols, floats, col_units, file_units, None, src, h)
+    gyr_u = _gyr_unit(comments, opts, kind, src, h, col_units, notes)
+    gyr = _triad("gyr", cols, floats, col_units, file_units, gyr_u, src, h)
     if acc is None or gyr is None:
         acc, gyr = _from_increments(cols, floats, acc, gyr, stated_rate, t_raw, file_units,
                                     meta)
@@ -341,11 +341,12 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
                         f"and gyroscope (or their increments dv, dq): tick Acceleration and "
                         f"Rate of Turn in MT Manager's export settings, or record the Movella "
                         f"DOT in a measurement mode with Acc and Gyr", path=path, line=h + 1)
-    mag, mag_ut = _magnetometer(cols, floats, units, file_units, opts["mag_field_ut"], src,
+    mag, mag_ut = _magnetometer(cols, floats, col_units, file_units, opts["mag_field_ut"], src,
                                 notes, meta)
     pressure = None
     if "pressure" in cols:
-        pressure = _pressure(floats("pressure"), units.get("pressure"), file_units, src, notes)
+        pressure = _pressure(floats("pressure"), col_units.get("pressure"), file_units, src,
+                             notes)
 
     t, ch, valid, more, kept = clean(t_raw, {"gyr": gyr, "acc": acc, "mag": mag,
                                              "pressure": pressure},
