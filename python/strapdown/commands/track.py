@@ -153,10 +153,47 @@ def _evaluate(rec, traj):
     tr = rec.truth
     if tr is None or (tr.pos is None and tr.checkpoints is None):
         return None
+    why = _unscorable(rec, traj)
+    if why:
+        # The trajectory stands (it is written); only its score is missing, so a recording cut
+        # out of a longer walk must not fail the command.
+        from ..evaluation import EvaluationWarning
+
+        warnings.warn(f"{rec.source}: not scored against the file's reference: {why}",
+                      EvaluationWarning, stacklevel=2)
+        return None
     # The PyShoe rule is that dataset's own protocol; any other dense reference gets the
     # default SE(3) alignment.
     kind = "pyshoe" if tr.pos is not None and rec.meta.get("format") == "pyshoe" else None
     return sd.evaluate(traj, rec, align=kind)
+
+
+def _unscorable(rec, traj) -> str:
+    """Why the file's reference cannot score ``traj`` (no valid dense position, no checkpoint
+    inside the trajectory's time range), or "" when it can."""
+    import numpy as np
+
+    tr = rec.truth
+    why = []
+    if tr.pos is not None:
+        ok = np.isfinite(np.asarray(tr.pos, float)).all(axis=1)
+        if tr.pos_valid is not None:
+            ok &= np.asarray(tr.pos_valid, bool)
+        if ok.any():
+            return ""
+        why.append(f"none of its {len(ok)} reference positions is valid (NaN or marked "
+                   f"invalid)")
+    cp = tr.checkpoints
+    if cp is not None and len(cp):
+        t = np.asarray(cp.t, float)
+        if ((t >= traj.t[0]) & (t <= traj.t[-1])).any():
+            return ""
+        which = (f"its only checkpoint (t = {t[0]:.3f} s) does not lie" if len(t) == 1 else
+                 f"none of its {len(t)} checkpoints (t = {np.nanmin(t):.3f}…"
+                 f"{np.nanmax(t):.3f} s) lies")
+        why.append(f"{which} within the recording's {traj.t[0]:.3f}…{traj.t[-1]:.3f} s (a "
+                   f"part cut from a longer walk?)")
+    return "; ".join(why) or "it holds no reference position or checkpoint"
 
 
 def _write(traj, path: str | Path) -> str:
