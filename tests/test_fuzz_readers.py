@@ -595,11 +595,16 @@ def spec_sensorlogger_ios_zip(tmp: Path) -> Spec:
 
 
 def _xsens_rows(sep: str) -> Callable[[bytes], int | None]:
+    """Rows of numbers or empty fields (a missing value in Xsens exports, the last field's
+    too, so the separators are not stripped) with an integer PacketCounter."""
     def rows(d: bytes) -> int | None:
         lines = _text_lines(d)
         h = next((i for i, ln in enumerate(lines) if ln.startswith("PacketCounter")), None)
-        return None if h is None else _csv_rows(lines, h, sep, skip_hash=False, empty_ok=True,
-                                                int_first=True)
+        if h is None:
+            return None
+        nf = lines[h].count(sep) + 1
+        return sum(1 for ln in lines[h + 1:] if ln.strip() and len(p := ln.split(sep)) == nf
+                   and p[0].strip().isdigit() and all(_num(f) or not f.strip() for f in p))
     return rows
 
 

@@ -130,8 +130,17 @@ def _sep(line: str) -> str:
     return max(counts, key=lambda s: counts[s])
 
 
+def _unquote(field: str) -> str:
+    """A field stripped of blanks and of one pair of enclosing double quotes (a lone quote is
+    kept: it is damage, not quoting)."""
+    # only blanks: str.strip() would also eat control characters (\x1c-\x1f) that float()
+    # rejects, hiding a damaged byte
+    f = field.strip(" \t")
+    return f[1:-1].strip(" \t") if len(f) >= 2 and f[0] == f[-1] == '"' else f
+
+
 def _names(line: str, sep: str) -> list[str]:
-    return [c.strip().strip('"').strip() for c in line.split(sep)]
+    return [_unquote(c) for c in line.split(sep)]
 
 
 def _plain(name: str) -> tuple[str, str | None]:
@@ -303,7 +312,7 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
                                           text_ends_line=ends_line(text))
     if not len(line_no):
         raise ReadError("no complete data rows after the header", path=path, line=h + 1)
-    tokens = [tok.strip().strip('"') for tok in tokens]
+    tokens = [_unquote(tok) for tok in tokens]
     comma = sep != "," and any("," in tok for tok in tokens[:200]) and not any(
         "." in tok for tok in tokens[:200])
     cols: dict[str, int] = {}
