@@ -8,6 +8,7 @@ start, ``R(t) = R0 · Rot(w t)`` (sensor → ENU), so the gyroscope reads ``w``,
 
 from __future__ import annotations
 
+import gzip
 import warnings
 from pathlib import Path
 
@@ -275,6 +276,15 @@ def test_separators_read_alike(tmp_path: Path, sep: str):
     assert rec.meta["export"] == "mt-manager"
     np.testing.assert_allclose(rec.acc, m["acc"], atol=1e-8)
     assert np.array_equal(rec.t, m["t"])
+
+
+def test_gzip_compressed_export(tmp_path: Path):
+    p = tmp_path / "mt.txt"
+    m = mt_manager(p)
+    gz = tmp_path / "mt.txt.gz"
+    gz.write_bytes(gzip.compress(p.read_bytes()))
+    rec, _ = load(gz)
+    assert rec.meta["format"] == "xsens" and np.array_equal(rec.t, m["t"])
 
 
 def test_decimal_comma_with_semicolons(tmp_path: Path):
