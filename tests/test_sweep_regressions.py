@@ -48,3 +48,42 @@ def test_track_of_a_cut_recording_whose_checkpoints_lie_outside_it_warns_and_suc
         t, pos, _ = sd.read_tum(out)
         assert len(t) == len(rec) and np.isfinite(pos).all()
     assert "against the file's reference" not in capsys.readouterr().out
+
+
+def _walk(n: int = 500) -> sd.Trajectory:
+    """A 10 m circle walked in 5 s at 100 Hz, level, with a heading that follows it."""
+    t = np.arange(n) / 100.0
+    a = 2 * np.pi * t / t[-1]
+    pos = np.column_stack([1.6 * np.sin(a), 1.6 * (1 - np.cos(a)), 0.02 * np.sin(3 * a)])
+    q = np.column_stack([np.cos(a / 2), np.zeros(n), np.zeros(n), np.sin(a / 2)])
+    return sd.Trajectory(t=t, pos=pos, vel=np.gradient(pos, t, axis=0), quat_wxyz=q,
+                         flags=np.zeros(n, np.uint8), mode="foot")
+
+
+def test_eval_reads_the_csv_that_track_writes(tmp_path, capsys):
+    # Was: 'strapdown eval EST.csv REF' on track's own CSV failed with a TUM parse error
+    # ("line 2: 19 ' '-separated fields, expected 8").
+    traj = _walk()
+    csv, tum = traj.write_csv(tmp_path / "est.csv"), traj.write_tum(tmp_path / "est.tum")
+    rng = np.random.default_rng(0)
+    ref_pos = traj.pos + rng.normal(0, 0.05, traj.pos.shape)
+    ref = sd.write_tum(tmp_path / "ref.tum", traj.t, ref_pos, traj.quat_wxyz)
+    t, pos, q = sd.evaluation.read_trajectory(csv)
+    np.testing.assert_array_equal(pos, traj.pos)
+    np.testing.assert_array_equal(q, traj.quat_wxyz)
+    assert main(["eval", str(csv), str(ref), "--align", "none"]) == 0
+    out_csv = capsys.readouterr().out
+    assert main(["eval", str(tum), str(ref), "--align", "none"]) == 0
+    out_tum = capsys.readouterr().out
+    # the same numbers as from the TUM file; ATE with no alignment is the noise's RMS
+    assert out_csv.split("\n", 1)[1] == out_tum.split("\n", 1)[1]
+    rms = np.sqrt(np.mean(np.sum((ref_pos - traj.pos) ** 2, axis=1)))
+    assert f"ATE 3-D RMSE {rms:.3f} m" in out_csv
+    ev = sd.evaluate(str(csv), str(ref), align="none")
+    assert ev.ate["rmse"] == pytest.approx(rms, rel=1e-9)
+    # a damaged row is named by its line
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(csv.read_text().splitlines()[:4]) + "\n1,2,3\n")
+    assert main(["eval", str(bad), str(ref)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: line 5:" in err and "expected 12" in err

@@ -57,7 +57,7 @@ from .trajectory import Trajectory
 __all__ = ["ALIGNMENTS", "OFFSET_METHODS", "Alignment", "Evaluation", "EvaluationWarning",
            "LeverArmFit", "TimeOffset", "align", "associate", "ate", "claimed_sigma",
            "estimate_time_offset", "evaluate", "lever_arm_from_checkpoints", "pyshoe_armse",
-           "rpe", "stride_lengths", "umeyama"]
+           "read_trajectory", "rpe", "stride_lengths", "umeyama"]
 
 ALIGNMENTS = ("none", "start", "start_yaw", "pyshoe", "se3", "sim3", "4dof")
 
@@ -155,15 +155,57 @@ def align(est: np.ndarray, ref: np.ndarray, kind: str = "se3", *,
     return _alignment(kind, _core.metrics_align(est, ref, kind, float(pyshoe_dist_m)))
 
 
+#: The first line of the CSV that :meth:`Trajectory.write_csv` (``strapdown track -o X.csv``)
+#: writes, and the columns a trajectory needs from it.
+_CSV_MARK = b"# strapdown trajectory"
+_CSV_COLS = ("t (s)", "east (m)", "north (m)", "up (m)", "qw", "qx", "qy", "qz")
+
+
+def read_trajectory(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t (N,) s, pos (N, 3) m, quat_wxyz (N, 4))`` of a trajectory file: a TUM file, or
+    the CSV ``strapdown track -o NAME.csv`` writes (:meth:`Trajectory.write_csv`, recognised
+    by its first line); gzip-compressed is fine.
+
+    Raises :class:`~strapdown.io.ReadError` (a ValueError) naming the file and line for a
+    damaged file, and OSError for a missing one."""
+    from .io import ReadError, read_tum
+    from .io._common import read_bytes, read_head
+
+    p = Path(path)
+    if not (p.is_file() and read_head(p, len(_CSV_MARK)) == _CSV_MARK):
+        return read_tum(p)
+    lines = read_bytes(p).decode("utf-8", "replace").splitlines()
+    header = [c.strip() for c in lines[1].split(",")] if len(lines) > 1 else []
+    missing = [c for c in _CSV_COLS if c not in header]
+    if missing:
+        raise ReadError(f"a strapdown trajectory CSV needs the columns {', '.join(_CSV_COLS)}; "
+                        f"missing {', '.join(missing)}", path=p, line=2)
+    idx = [header.index(c) for c in _CSV_COLS]
+    rows = []
+    for i, text in enumerate(lines[2:], start=3):
+        if not text.strip():
+            continue
+        fields = text.split(",")
+        try:
+            if len(fields) != len(header):
+                raise ValueError(f"{len(fields)} fields, expected {len(header)}")
+            rows.append([float(fields[j]) for j in idx])
+        except ValueError as e:
+            raise ReadError(f"not a trajectory row ({e}): {text[:80]!r}", path=p,
+                            line=i) from None
+    if not rows:
+        raise ReadError("a strapdown trajectory CSV without rows", path=p)
+    a = np.asarray(rows, float)
+    return a[:, 0], a[:, 1:4], a[:, 4:8]
+
+
 def _est_arrays(traj: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """(t, pos, quat_wxyz or None) of an estimate: a Trajectory, a TUM path, ``(t, pos)`` or
     ``(t, pos, quat_wxyz)``."""
     if isinstance(traj, Trajectory):
         return traj.t, traj.pos, traj.quat_wxyz
     if isinstance(traj, (str, Path)):
-        from .io import read_tum
-
-        return read_tum(traj)
+        return read_trajectory(traj)
     if len(traj) == 3:
         t, pos, q = traj
         return np.asarray(t, float), np.asarray(pos, float), np.asarray(q, float)
@@ -178,9 +220,7 @@ def _ref_arrays(ref: Any, notes: list | None = None
     their own times (a Recording marks them valid apart from the positions). Notes about
     repairs are appended to ``notes``."""
     if isinstance(ref, (str, Path)):
-        from .io import read_tum
-
-        t, pos, q = read_tum(ref)
+        t, pos, q = read_trajectory(ref)
         t = np.asarray(t, float)
         return t, np.asarray(pos, float), None, (t, q)
     if isinstance(ref, Trajectory):
@@ -470,11 +510,13 @@ def evaluate(traj: Trajectory | str | Path | tuple, ref: Any, *, align: str | No
     """Score ``traj`` against ``ref``.
 
     Args:
-        traj: a :class:`Trajectory`, a TUM file path, ``(t, pos)`` or ``(t, pos, quat_wxyz)``
-            (s, m; orientations only serve ``time_offset_s="estimate"``).
+        traj: a :class:`Trajectory`, a trajectory file's path (TUM, or the CSV of
+            ``strapdown track -o NAME.csv``: :func:`read_trajectory`), ``(t, pos)`` or
+            ``(t, pos, quat_wxyz)`` (s, m; orientations only serve
+            ``time_offset_s="estimate"``).
         ref: a :class:`~strapdown.Recording` with ``truth.pos`` (dense) and/or
-            ``truth.checkpoints``, a :class:`Trajectory`, a TUM file path, ``(t, pos)`` or
-            ``(t, pos, quat_wxyz)``.
+            ``truth.checkpoints``, a :class:`Trajectory`, a trajectory file's path (as
+            ``traj``), ``(t, pos)`` or ``(t, pos, quat_wxyz)``.
         align: one of :data:`ALIGNMENTS` for the dense reference; None picks ``"se3"``.
         rpe_delta_m, rpe_delta_s: RPE intervals in m of reference path and in s.
         checkpoint_align: alignment fitted on the checkpoints (default ``"start_yaw"``).

@@ -32,7 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     from ..io import formats
 
     p = sub.add_parser("eval", help="score an estimated trajectory against a reference")
-    p.add_argument("estimate", help="estimated trajectory (TUM file)")
+    p.add_argument("estimate", help="estimated trajectory: a TUM file, or the CSV of "
+                   "'strapdown track -o NAME.csv'")
     p.add_argument("reference", help="reference: a TUM file, or any recording with ground "
                    "truth (positions or checkpoints)")
     p.add_argument("--align", default="se3", choices=ALIGNMENTS,
@@ -96,6 +97,15 @@ def _require_trajectory(path: str) -> None:
                          f"e.g. from 'strapdown track {p.name} -o estimate.tum'")
 
 
+def _estimate_format(path: str) -> str:
+    """"CSV" for the CSV of ``strapdown track -o NAME.csv``, else "TUM" (what was read)."""
+    from ..evaluation import _CSV_MARK
+    from ..io._common import read_head
+
+    return "CSV (strapdown track)" if read_head(Path(path), len(_CSV_MARK)) == _CSV_MARK \
+        else "TUM"
+
+
 def _offset_rows(off) -> list[tuple]:
     """Report rows of the time offset used (none when the clocks were taken as one)."""
     if off is None:
@@ -143,7 +153,8 @@ def _eval(args: argparse.Namespace, rep) -> int:
 
     import strapdown as sd
 
-    from ..io import RepairWarning, read_tum
+    from ..evaluation import read_trajectory
+    from ..io import RepairWarning
     from ..plots_nav import plot_trajectory
     from ..report import evaluation_section, figure_png, recording_rows
 
@@ -152,7 +163,7 @@ def _eval(args: argparse.Namespace, rep) -> int:
     if args.plot:
         check_plot(args.plot)
     _require_trajectory(args.estimate)
-    t, pos, quat = read_tum(args.estimate)
+    t, pos, quat = read_trajectory(args.estimate)
     bad = ~np.isfinite(pos).all(axis=1)
     if bad.all():
         raise ValueError(f"{args.estimate}: no pose with finite positions")
@@ -177,7 +188,8 @@ def _eval(args: argparse.Namespace, rep) -> int:
     print(ev.summary())
     if rep is not None:
         rep.section("Estimate").values(
-            [("file", args.estimate, ""), ("format", "TUM", ""), ("poses", len(t), ""),
+            [("file", args.estimate, ""), ("format", _estimate_format(args.estimate), ""),
+             ("poses", len(t), ""),
              ("duration", float(t[-1] - t[0]) if len(t) else 0.0, "s"),
              ("horizontal distance travelled",
               float(np.sum(np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1))), "m")])
