@@ -87,3 +87,27 @@ def test_eval_reads_the_csv_that_track_writes(tmp_path, capsys):
     assert main(["eval", str(bad), str(ref)]) == 2
     err = capsys.readouterr().err
     assert f"{bad}: line 5:" in err and "expected 12" in err
+
+
+def _sim_csv(tmp_path: Path, motion: str = "sphere", **kw) -> Path:
+    """A short simulated recording written as strapdown's CSV (no dataset needed)."""
+    out = tmp_path / f"{motion}.csv"
+    args = ["simulate", "--motion", motion, "-o", str(out), "--poses", "3", "--hold", "1"]
+    for k, v in kw.items():
+        args += [f"--{k}", str(v)]
+    assert main(args) == 0
+    return out
+
+
+@pytest.mark.parametrize("method", ["madgwick", "tilt"])
+def test_orient_refuses_gyro_option_for_methods_without_a_bias_prior(tmp_path, capsys, method):
+    # Was: '--gyro raw' was silently ignored by every method but mekf.
+    src = _sim_csv(tmp_path)
+    capsys.readouterr()
+    out = tmp_path / "o.csv"
+    assert main(["orient", str(src), "--method", method, "--gyro", "raw", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--gyro" in err and "mekf" in err and method in err
+    assert not out.exists()
+    assert main(["orient", str(src), "--gyro", "raw", "-o", str(out)]) == 0  # mekf takes it
+    assert out.exists()

@@ -70,6 +70,9 @@ def _orient(args: argparse.Namespace, rep) -> int:
 
     if args.offline and args.method != "mekf":
         raise ValueError(f"--offline is only available with --method mekf, not {args.method}")
+    if args.gyro and args.method != "mekf":
+        # only the mekf has a gyro-bias prior for it to set: ignoring it would mislead
+        raise ValueError(f"--gyro is only available with --method mekf, not {args.method}")
     out = Path(args.output) if args.output else Path(Path(args.file).name).with_suffix(
         ".orient.csv")
     check_output(out, "orientation CSV")
