@@ -238,6 +238,9 @@ def test_mtw_export_without_sample_time_fine_uses_the_counter(tmp_path: Path):
         sd.load(p)
     rec, _ = load(p, rate=50.0)
     np.testing.assert_allclose(rec.t, np.arange(300) / 50.0)
+    mt_manager(p, stf=False)
+    rec, warned = load(p, rate=50.0)
+    assert any("the file states 100 Hz" in w for w in warned)
     mt_manager(p)
     with pytest.raises(ValueError, match="SampleTimeFine"):
         sd.load(p, rate=50.0)

@@ -631,6 +631,9 @@ def _time_base(cols: dict, col, names: list[str], kind: str, stated: float | Non
             meta["sample_time_fine_wraps"] = wraps
         return (u - u[0]).astype(np.float64) / ticks, pc, meta
     fs = rate if rate is not None else stated
+    if rate is not None and stated is not None and abs(rate / stated - 1.0) > 0.01:
+        repair(notes, f"{src}: rate= {rate:g} Hz used for the times; the file states "
+                      f"{stated:g} Hz")
     if fs is None:
         raise ReadError("no SampleTimeFine values and no update rate stated (// Update Rate: "
                         "or OutputRate:): pass rate= (Hz; command line: --rate)", path=src)
