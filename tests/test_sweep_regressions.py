@@ -111,3 +111,32 @@ def test_orient_refuses_gyro_option_for_methods_without_a_bias_prior(tmp_path, c
     assert not out.exists()
     assert main(["orient", str(src), "--gyro", "raw", "-o", str(out)]) == 0  # mekf takes it
     assert out.exists()
+
+
+def _cut_broad(dst: Path, n: int) -> Path:
+    """The first ``n`` samples of a BROAD trial, saved in BROAD's own layout."""
+    import scipy.io
+
+    m = scipy.io.loadmat(DATA / "broad" / "01_undisturbed_slow_rotation_A.mat")
+    total = len(m["imu_gyr"])
+    cut = {k: (v[:n] if np.ndim(v) >= 1 and len(v) == total else v) for k, v in m.items()
+           if not k.startswith("__")}
+    scipy.io.savemat(dst, cut)
+    return dst
+
+
+@needs_data
+def test_orient_report_says_no_sample_scored_instead_of_nan_rmse(tmp_path, capsys):
+    # Was: the first 2 s of a BROAD trial (no 'movement' sample) gave a report whose RMSE rows
+    # read "nan °" (the terminal already said "no sample to score").
+    src = _cut_broad(tmp_path / "short.mat", 571)
+    assert not sd.load(src).truth.movement.any()  # the premise
+    html = tmp_path / "r.html"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["orient", str(src), "-o", str(tmp_path / "o.csv"),
+                     "--report", str(html)]) == 0
+    assert "no sample to score" in capsys.readouterr().out
+    text = html.read_text(encoding="utf-8")
+    assert "No sample to score" in text
+    assert ">nan<" not in text.lower()

@@ -146,7 +146,11 @@ def _orient(args: argparse.Namespace, rep) -> int:
         else:  # printing "nan°" would read as a result
             print("against the file's reference orientation: no sample to score (see the "
                   "warning)")
-        if rep is not None:
+        if rep is not None and not s["n_scored"]:
+            rep.section("Against the file's reference orientation").text(
+                "No sample to score: the file's reference is missing, or outside its movement "
+                "samples, wherever there is an estimate (see the warnings).")
+        elif rep is not None:
             rep.section("Against the file's reference orientation").values(
                 [("samples scored", s["n_scored"], ""), ("total RMSE", s["total_rmse"], "°"),
                  ("heading RMSE", s["heading_rmse"], "°"),
