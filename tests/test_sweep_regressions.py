@@ -140,3 +140,48 @@ def test_orient_report_says_no_sample_scored_instead_of_nan_rmse(tmp_path, capsy
     text = html.read_text(encoding="utf-8")
     assert "No sample to score" in text
     assert ">nan<" not in text.lower()
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["gyro", "--method", "min-max"], "--method"), (["gyro", "--g", "9.8"], "--g"),
+    (["mag", "--latitude", "45"], "--latitude"), (["accel", "--no-acc"], "--no-acc"),
+    (["gyro", "--height", "30"], "--height"), (["accel", "--height", "30"], "--height")])
+def test_calibrate_refuses_options_that_its_fit_would_ignore(tmp_path, capsys, argv, flag):
+    # Was: another fit's option (gyro --method, mag --latitude, accel --no-acc, --height
+    # without --latitude) was ignored without a word.
+    src = _sim_csv(tmp_path, "six_sides")
+    capsys.readouterr()
+    out = tmp_path / "c.json"
+    assert main(["calibrate", argv[0], str(src), *argv[1:], "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and not out.exists()
+
+
+def test_calibrate_accel_refuses_a_latitude_outside_90_degrees(tmp_path, capsys):
+    # Was: --latitude 120 gave normal gravity at 60° (the sine folds it) and a "good" fit.
+    from strapdown.calibration import gravity_at
+
+    src = _sim_csv(tmp_path, "six_sides")
+    capsys.readouterr()
+    for lat in ("120", "-90.5", "nan"):
+        assert main(["calibrate", "accel", str(src), "--method", "six-side", "--latitude", lat,
+                     "-o", str(tmp_path / "c.json")]) == 2
+        assert f"--latitude {float(lat):g}" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="latitude"):
+        gravity_at(120.0)
+    # in range: WGS-84 normal gravity, 9.7803 m/s² at the equator and 9.8322 at a pole
+    assert gravity_at(0.0) == pytest.approx(9.7803253359)
+    assert gravity_at(-90.0) == pytest.approx(9.8321849378, abs=1e-7)
+
+
+def test_calibrate_gyro_says_why_a_plot_asked_for_is_not_written(tmp_path, capsys):
+    # Was: 'calibrate gyro FILE --plot P.png' on a recording with rest phases (not wholly at
+    # rest) wrote no plot and said nothing.
+    src = _sim_csv(tmp_path, "six_sides", hold=2)
+    capsys.readouterr()
+    png = tmp_path / "g.png"
+    assert main(["calibrate", "gyro", str(src), "--plot", str(png), "-o",
+                 str(tmp_path / "g.json")]) == 0
+    out = capsys.readouterr().out
+    assert "rest phases" in out and not png.exists()
+    assert f"no plot written to {png}" in out and "static mean" in out

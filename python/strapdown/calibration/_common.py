@@ -25,7 +25,14 @@ class CalibrationWarning(UserWarning):
 
 def gravity_at(latitude_deg: float, height_m: float = 0.0) -> float:
     """Normal gravity m/s² at a geodetic latitude (WGS-84 Somigliana formula) and height above
-    the ellipsoid (free-air gradient 3.086e-6 s⁻²)."""
+    the ellipsoid (free-air gradient 3.086e-6 s⁻²).
+
+    Raises ValueError for a latitude outside −90…90° or a height that is not finite (the sine
+    would silently fold a typo such as 120° onto 60°)."""
+    if not (np.isfinite(latitude_deg) and -90.0 <= latitude_deg <= 90.0):
+        raise ValueError(f"gravity_at: latitude {latitude_deg!r}° is not within -90..90°")
+    if not np.isfinite(height_m):
+        raise ValueError(f"gravity_at: height {height_m!r} m is not a finite number")
     s2 = np.sin(np.radians(latitude_deg)) ** 2
     g = 9.7803253359 * (1 + 0.00193185265241 * s2) / np.sqrt(1 - 0.00669437999013 * s2)
     return float(g - 3.086e-6 * height_m)

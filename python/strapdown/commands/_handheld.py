@@ -182,7 +182,8 @@ def check_calibrate_flags(args: argparse.Namespace) -> None:
         raise ValueError(f"--distance {args.distance:g}: expected the walk's length, a finite "
                          f"number of m > 0")
     for flag, given in (("--method", args.method is not None), ("--g", args.g is not None),
-                        ("--latitude", args.latitude is not None), ("--no-acc", args.no_acc),
+                        ("--latitude", args.latitude is not None),
+                        ("--height", args.height is not None), ("--no-acc", args.no_acc),
                         ("--plot", args.plot is not None),
                         ("--report", args.report is not None)):
         if given:

@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                     "report-2d")
     p.add_argument("--g", type=float, help="accel: reference gravity m/s² (default 9.80665)")
     p.add_argument("--latitude", type=float, help="accel: latitude ° for normal gravity")
-    p.add_argument("--height", type=float, default=0.0, help="accel: height m (with --latitude)")
+    p.add_argument("--height", type=float, help="accel: height m (with --latitude; default 0)")
     p.add_argument("--no-acc", action="store_true", help="mag: ignore the accelerometer")
     p.add_argument("--distance", type=float, metavar="M",
                    help="step: the walk's length in m (measured along the path walked)")
@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from ..report import run_with_report
 
     check_calibrate_flags(args)
+    _refuse_other_fits_options(args)
     if args.sensor == "step":
         return calibrate_step(args)
     if args.sensor == "all":
@@ -81,6 +82,29 @@ def run(args: argparse.Namespace) -> int:
     return run_with_report(args.report,
                            f"strapdown calibrate {args.sensor}: {Path(args.file).name}",
                            lambda rep: _calibrate(args, rep))
+
+
+#: The fits' own options and the sensors they are for ('all' runs every fit).
+_FIT_OPTIONS = (("--method", "method", ("accel", "mag")), ("--g", "g", ("accel",)),
+                ("--latitude", "latitude", ("accel",)), ("--height", "height", ("accel",)),
+                ("--no-acc", "no_acc", ("mag",)))
+
+
+def _refuse_other_fits_options(args: argparse.Namespace) -> None:
+    """ValueError for a fit's option given to another sensor's fit, and for --height without
+    --latitude: each would be ignored without a word ('step' checks its own)."""
+    if args.sensor == "step":
+        return
+    for flag, name, sensors in _FIT_OPTIONS:
+        if (args.sensor != "all" and getattr(args, name) not in (None, False)
+                and args.sensor not in sensors):
+            raise ValueError(f"{flag} is for 'calibrate {' / '.join(sensors)}' (this run: "
+                             f"calibrate {args.sensor})")
+    if args.latitude is not None and not (-90.0 <= args.latitude <= 90.0):
+        raise ValueError(f"--latitude {args.latitude:g}: expected a latitude within -90..90°")
+    if args.height is not None and args.latitude is None:
+        raise ValueError("--height needs --latitude (normal gravity at a latitude and height); "
+                         "or give the local gravity with --g")
 
 
 #: ``calibrate all``: the order of the fits (each later one reads the sensors the earlier ones
@@ -252,7 +276,8 @@ def _calibrate(args: argparse.Namespace, rep) -> int:
     fits: dict[str, tuple[Callable[..., Any], tuple[Any, ...], dict[str, Any]]] = {
         "accel": (sd.calibrate_accelerometer, (rec.acc, rec.t),
                   dict(gyr=rec.gyr, method=args.method or "multi-position", g=args.g,
-                       latitude_deg=args.latitude, height_m=args.height)),
+                       latitude_deg=args.latitude,
+                       height_m=0.0 if args.height is None else args.height)),
         "gyro": (sd.calibrate_gyroscope, (rec.gyr, rec.t), dict(acc=rec.acc)),
         "mag": (sd.calibrate_magnetometer, (rec.mag, None if args.no_acc else rec.acc),
                 dict(method=args.method or "ellipsoid"))}
@@ -295,6 +320,13 @@ def _calibrate(args: argparse.Namespace, rep) -> int:
                 print(f"Allan deviation: ARW {_fmt(noise.arw_deg_sqrt_h)} °/√h, bias "
                       f"instability {_fmt(noise.bias_instability_deg_h)} °/h")
             else:
+                if args.plot and getattr(args, "part_of", None) is None:
+                    # asked for by name: say why there is none rather than skip it silently
+                    extra_notes.append(f"no plot written to {args.plot}: the Allan deviation "
+                                       f"plot needs the whole recording at rest (method "
+                                       f"'static mean') and more than 1000 samples; this fit "
+                                       f"used {res.method}")
+                    print(f"  note: {extra_notes[-1]}")
                 plot = None
         else:
             cal = Calibration.from_results(sensor=rec.sensor, mag=res)
