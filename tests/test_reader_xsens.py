@@ -425,6 +425,15 @@ def test_dot_delta_quantities_give_rate_and_specific_force(tmp_path: Path):
     np.testing.assert_allclose(rec.gyr, m["gyr"], atol=1e-9)
     np.testing.assert_allclose(rec.acc, m["acc"], atol=1e-8)
     assert list(rec.meta["extra_columns"]) == ["Status"]
+    # with Acc and Gyr in the file the increments are not used, and kept as extra columns
+    rows = [r + f", {m['acc'][i][0]:.6f}, {m['acc'][i][1]:.6f}, {m['acc'][i][2]:.6f}, 0, 0, 0"
+            for i, r in enumerate(rows)]
+    p.write_text("PacketCounter,SampleTimeFine,dq_W,dq_X,dq_Y,dq_Z,dv[1],dv[2],dv[3],Status,"
+                 "Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z\n" + "\n".join(rows) + "\n")
+    rec, _ = load(p)
+    assert "from_increments" not in rec.meta and np.abs(rec.gyr).max() == 0.0
+    assert list(rec.meta["extra_columns"])[:2] == ["dq_W", "dq_X"]
+    np.testing.assert_allclose(rec.meta["extra_columns"]["dv[1]"], dv[:, 0], atol=1e-12)
 
 
 def test_a_dot_file_with_mt_manager_ticks_is_caught(tmp_path: Path):

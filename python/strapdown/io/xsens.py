@@ -372,7 +372,7 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
     notes += check_plausible(ch["acc"], ch["gyr"],
                              ch["mag"] if mag_ut else None, src)
 
-    used = {j for k, j in cols.items() if _used(k)}
+    used = {j for k, j in cols.items() if _used(k, "from_increments" in meta)}
     extras = {}
     for j, n in enumerate(names):
         if j in used or not n:
@@ -395,7 +395,7 @@ def read(path: Path, *, rate: float | None = None, gyr_unit: str | None = None,
         meta["packet_counter"] = pc[0, kept]
     if extras:
         meta["extra_columns"] = extras
-    extra = _device_orientation(cols, floats, kept, ch["acc"], ch["mag"], opts["frame"], kind)
+    extra = _device_orientation(cols, floats, kept, ch["acc"], ch["mag"], opts["frame"])
     meta["repairs"] = notes
     device = _device_name(comments, path, kind)
     return Recording(t=t, gyr=ch["gyr"], acc=ch["acc"], mag=ch["mag"], pressure=ch["pressure"],
@@ -407,10 +407,11 @@ _USED_KEYS = {f"{k}_{a}" for k in ("acc", "gyr", "mag", "euler") for a in "xyz"}
     "pressure", "packetcounter", "sampletimefine", "roll", "pitch", "yaw"}
 
 
-def _used(key: str) -> bool:
-    """Columns read into the recording or truth.extra (the rest go to extra_columns)."""
+def _used(key: str, increments: bool) -> bool:
+    """Columns read into the recording or truth.extra (the rest go to extra_columns);
+    ``increments``: acc/gyr were made from the dq/dv columns."""
     return (key in _USED_KEYS or key.startswith("quat_") or bool(_MAT.match(key))
-            or any(key in k for k in _DQ + _DV))
+            or (increments and any(key in k for k in _DQ + _DV)))
 
 
 def _options(src: str, rate, gyr_unit, mag_field_ut, frame, export) -> dict[str, Any]:
@@ -711,7 +712,7 @@ def _file_quat(cols: dict, floats) -> tuple[np.ndarray | None, str, np.ndarray |
 
 
 def _device_orientation(cols: dict, floats, kept: np.ndarray, acc: np.ndarray,
-                        mag: np.ndarray | None, frame: str | None, kind: str) -> dict:
+                        mag: np.ndarray | None, frame: str | None) -> dict:
     """truth.extra entries for the device's own orientation (module docstring)."""
     q_all, source, euler = _file_quat(cols, floats)
     if q_all is None:
