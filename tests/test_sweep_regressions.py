@@ -185,3 +185,20 @@ def test_calibrate_gyro_says_why_a_plot_asked_for_is_not_written(tmp_path, capsy
     out = capsys.readouterr().out
     assert "rest phases" in out and not png.exists()
     assert f"no plot written to {png}" in out and "static mean" in out
+
+
+def test_foot_no_rest_warning_reads_as_a_sentence_when_nothing_is_at_rest():
+    # Was: "no rest at the start (first zero-velocity sample none)".
+    n = 300
+    t = np.arange(n) / 100.0
+    w = 2.0 + np.sin(7 * t)  # always turning: never a zero-velocity sample
+    gyr = np.column_stack([w, 0.5 * w, np.zeros(n)])
+    acc = np.column_stack([3 * np.sin(5 * t), np.zeros(n), np.full(n, 9.81)])
+    rec = sd.Recording(t=t, gyr=gyr, acc=acc, source="spin.csv")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        traj = sd.track(rec, mode="foot")
+    text = [str(c.message) for c in caught]
+    assert any("no rest at the start (no zero-velocity sample at all)" in m for m in text), text
+    assert not any("sample none" in m for m in text)
+    assert not traj.zupt.any()

@@ -139,8 +139,9 @@ def _track_foot(rec: Recording, s: FootSettings) -> Trajectory:
         acc0, bg0, g = _without_rest(acc[first], s)
         first_zv = int(np.flatnonzero(zv)[0]) if zv.any() else len(t)
         flags_extra[:first_zv] |= FLAG_NO_REST
-        warnings.warn(f"{src}: no rest at the start (first zero-velocity sample "
-                      f"{'none' if not zv.any() else first_zv}); tilt is taken from the first "
+        where = (f"first zero-velocity sample {first_zv}" if zv.any() else
+                 "no zero-velocity sample at all")
+        warnings.warn(f"{src}: no rest at the start ({where}); tilt is taken from the first "
                       f"{len(first)} samples, gyro bias 0, g = {g:.4f} m/s²: the start is "
                       "flagged unreliable", NavigationWarning, stacklevel=3)
     else:
