@@ -56,9 +56,12 @@ documents ``q_GS`` as rotating sensor vectors into the reference frame G (MTi/MT
 4.3.1); G is ENU by default on MTi (4th generation on) and DOT, NWU or NED selectable on MTi
 (NWU was the default up to the 3rd generation, and the MTw manual's figure shows x north). So
 the frame is checked on the data: the file's ``q`` must turn the measured specific force onto
-+z (ENU/NWU) or −z (NED), and the magnetometer turned into G gives the heading axes (north
-along +y: ENU; along +x: NWU or NED); without a magnetometer a z-up frame is taken as the
-documented default ENU (the note says so); ``frame=`` states it instead.
++z (ENU/NWU) or −z (NED) (if only its conjugate does, the data contradict the documented
+direction: the conjugate is used and the note says so), and the magnetometer turned into G
+gives the heading axes (north along +y: ENU; along +x: NWU or NED); without a magnetometer a
+z-up frame is taken as the documented default ENU (the note says so); ``frame=`` states it
+instead. (A public MTw export's ``Mat[r][c]`` turns its specific force onto +z read as row r,
+column c of R_GS, as written here.)
 
 Sources (``search`` tool): Xsens DOT user manual XD0502P rev. B/C (manualshive.com,
 easymanua.ls: units table, a.u. ≈ 40 µT, SampleTimeFine µs wrapping at 2³², ENU with magnetic
@@ -72,9 +75,8 @@ public MT Manager / DOT files (OpenSim's example MTw export, DOT app exports) in
 corpus. **Not confirmed**: how an MT Manager export states deg/s when configured so (a unit in
 the column name or a comment is looked for; ``gyr_unit=`` otherwise); the MTw's
 SampleTimeFine tick rate (taken as 10 kHz, checked against the update rate); whether the MTw's
-reference frame is ENU or NWU (left to the data check); ``Mat[r][c]`` as R_GS or its
-transpose (the gravity check decides); the PacketCounter width of every DOT firmware (16- and
-32-bit wraps are both recognised).
+reference frame is ENU or NWU (left to the data check); the PacketCounter width of every DOT
+firmware (16- and 32-bit wraps are both recognised).
 """
 
 from __future__ import annotations
