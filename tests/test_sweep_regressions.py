@@ -202,3 +202,23 @@ def test_foot_no_rest_warning_reads_as_a_sentence_when_nothing_is_at_rest():
     assert any("no rest at the start (no zero-velocity sample at all)" in m for m in text), text
     assert not any("sample none" in m for m in text)
     assert not traj.zupt.any()
+
+
+def test_track_strapdown_mag_on_a_6dof_recording_warns(tmp_path):
+    # Was: '--mode strapdown --mag' on a recording without magnetometer ran 6-D silently
+    # ('--mode foot --mag' warned).
+    n = 200
+    t = np.arange(n) / 100.0
+    rec = sd.Recording(t=t, gyr=np.zeros((n, 3)), acc=np.tile([0.0, 0.0, 9.81], (n, 1)))
+    src = sd.write_csv(rec, tmp_path / "six.csv")
+    assert sd.load(src).mag is None
+    for mode in ("strapdown", "foot"):  # both say so now
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            assert main(["track", str(src), "--mode", mode, "--mag"]) == 0
+        hits = [str(c.message) for c in caught if "no magnetometer" in str(c.message)]
+        assert len(hits) == 1 and str(src) in hits[0], (mode, hits)
+    with warnings.catch_warnings(record=True) as caught:  # not asked for: no warning
+        warnings.simplefilter("always")
+        assert main(["track", str(src), "--mode", "strapdown"]) == 0
+    assert not [c for c in caught if "no magnetometer" in str(c.message)]

@@ -168,6 +168,17 @@ def _evaluate(rec, traj):
     return sd.evaluate(traj, rec, align=kind)
 
 
+def _warn_mag_unused(args: argparse.Namespace, rec) -> None:
+    """--mag asked for on a recording without a magnetometer: the strapdown mode runs 6-D
+    without a word otherwise (the foot INS warns by itself)."""
+    if args.mag and args.mode == "strapdown" and rec.mag is None:
+        from ..navigation import NavigationWarning
+
+        warnings.warn(f"{rec.source}: --mag but the recording has no magnetometer; the "
+                      f"orientation is 6-D (heading from the gyroscope alone)",
+                      NavigationWarning, stacklevel=2)
+
+
 def _unscorable(rec, traj) -> str:
     """Why the file's reference cannot score ``traj`` (no valid dense position, no checkpoint
     inside the trajectory's time range), or "" when it can."""
@@ -250,6 +261,7 @@ def _track(args: argparse.Namespace, file: str, rep) -> int:
     if args.plot is not None:
         check_plot(args.plot or Path(Path(file).name).with_suffix(".track.png"))
     rec = load_inertial(file, args.format, **load_options(args))
+    _warn_mag_unused(args, rec)
     print(rec)
     kw = _mode_settings(args)
     traj = sd.track(rec, mode=args.mode, **kw,
@@ -445,6 +457,7 @@ def _batch(args: argparse.Namespace) -> int:
             warnings.simplefilter("always")
             try:
                 rec = load_inertial(str(path), args.format, **opts)
+                _warn_mag_unused(args, rec)
                 traj = sd.track(rec, mode=args.mode, **kw,
                                 **(track_kw(args, rec) if args.mode == "handheld" else {}))
                 ev = _evaluate(rec, traj)
