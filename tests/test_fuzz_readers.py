@@ -965,8 +965,9 @@ def _attempt(spec: Spec, mut: Mutation, path: Path, forced: bool, baseline: int 
         whole = text[:text.rfind(b"\n") + 1]
         partial = text[len(whole):]
         cut_inside = partial not in orig.split(b"\n")  # not just the line end lost
-        # (a cut inside the last number of a row that still has all its fields cannot be
-        # told from a file without a final line end: counted as a row, not checked)
+        # (a cut inside the last number of a row that still has all its fields is told only
+        # when every earlier row has more decimals there, and then dropped with a warning;
+        # with varying decimals it is counted as a row, not checked)
         if cut_inside and count(whole) == count(text):
             bad.append("the line cut off at the end was left out without a RepairWarning")
     if mut.benign and (not same_reader or (baseline is not None and len(rec.t) != baseline)):
