@@ -222,3 +222,18 @@ def test_track_strapdown_mag_on_a_6dof_recording_warns(tmp_path):
         warnings.simplefilter("always")
         assert main(["track", str(src), "--mode", "strapdown"]) == 0
     assert not [c for c in caught if "no magnetometer" in str(c.message)]
+
+
+def test_outputs_into_a_missing_folder_name_the_folder(tmp_path, capsys):
+    # Was: "cannot write the orientation CSV: No such file or directory" (the HTML report
+    # already said "the folder ... does not exist").
+    src = _sim_csv(tmp_path)
+    capsys.readouterr()
+    gone = tmp_path / "no" / "such"
+    for argv, what in ((["orient", str(src), "-o", str(gone / "o.csv")], "orientation CSV"),
+                       (["track", str(src), "-o", str(gone / "t.tum")], "TUM trajectory"),
+                       (["orient", str(src), "--plot", str(gone / "p.png")], "plot")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert f"cannot write the {what}: the folder {gone} does not exist" in err, err
+    assert not (tmp_path / "no").exists()

@@ -137,6 +137,10 @@ def check_output(path: str | Path, what: str) -> Path:
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{p}: is a folder; expected the name of the {what} to write")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        # the folder, not the file, is what is missing (the report says it the same way)
+        raise ValueError(f"{p}: cannot write the {what}: the folder {parent} does not exist")
     existed = p.exists()
     try:
         with open(p, "ab"):
