@@ -237,3 +237,40 @@ def test_outputs_into_a_missing_folder_name_the_folder(tmp_path, capsys):
         err = capsys.readouterr().err
         assert f"cannot write the {what}: the folder {gone} does not exist" in err, err
     assert not (tmp_path / "no").exists()
+
+
+def test_eval_takes_track_csv_as_reference_and_as_orientation_estimate(tmp_path, capsys):
+    # Was: as REFERENCE "content not recognised as any known format"; with --orientation
+    # "not an orientation estimate".
+    traj = _walk()
+    csv, tum = traj.write_csv(tmp_path / "ref.csv"), traj.write_tum(tmp_path / "ref.tum")
+    est = sd.write_tum(tmp_path / "est.tum", traj.t, traj.pos + [0.3, -0.2, 0.0],
+                       traj.quat_wxyz)
+    results = []
+    for ref in (csv, tum):
+        assert main(["eval", str(est), str(ref), "--align", "none"]) == 0
+        results.append(capsys.readouterr().out.split("\n", 1)[1])
+    assert results[0] == results[1]
+    assert "ATE 3-D RMSE 0.361 m" in results[0]  # |(0.3, -0.2, 0)| = 0.3606 m everywhere
+    # its orientations scored against themselves (TUM copy): zero error
+    assert main(["eval", str(csv), str(tum), "--orientation"]) == 0
+    assert "RMSE total 0.000°" in capsys.readouterr().out
+
+
+def test_eval_explains_an_orientation_csv_or_a_single_pose_given_as_the_estimate(
+        tmp_path, capsys):
+    # Was: "line 1: 27 ' '-separated fields, expected 8" for an orient CSV, and "associate:
+    # need at least 2 estimate ..." (no file named) for a single pose.
+    traj = _walk()
+    ref = traj.write_tum(tmp_path / "ref.tum")
+    ori = tmp_path / "o.orient.csv"
+    ori.write_text("t (s),quat_w,quat_x,quat_y,quat_z,roll (deg),pitch (deg),yaw (deg)\n"
+                   "0,1,0,0,0,0,0,0\n0.01,1,0,0,0,0,0,0\n")
+    assert main(["eval", str(ori), str(ref)]) == 2
+    err = capsys.readouterr().err
+    assert str(ori) in err and "--orientation" in err and "fields" not in err
+    one = tmp_path / "one.tum"
+    one.write_text("0.1 0 0 0 0 0 0 1\n")
+    assert main(["eval", str(one), str(ref)]) == 2
+    err = capsys.readouterr().err
+    assert f"{one}: 1 pose(s)" in err and "at least 2" in err

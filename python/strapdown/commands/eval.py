@@ -34,8 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("eval", help="score an estimated trajectory against a reference")
     p.add_argument("estimate", help="estimated trajectory: a TUM file, or the CSV of "
                    "'strapdown track -o NAME.csv'")
-    p.add_argument("reference", help="reference: a TUM file, or any recording with ground "
-                   "truth (positions or checkpoints)")
+    p.add_argument("reference", help="reference: a TUM file, a 'strapdown track' CSV, or any "
+                   "recording with ground truth (positions or checkpoints)")
     p.add_argument("--align", default="se3", choices=ALIGNMENTS,
                    help="alignment of the estimate to the reference (default: se3)")
     p.add_argument("--format", choices=sorted(formats()), metavar="NAME",
@@ -73,18 +73,54 @@ def run(args: argparse.Namespace) -> int:
                            lambda rep: _eval(args, rep))
 
 
+def _is_track_csv(path: str) -> bool:
+    """Whether ``path`` is the CSV of ``strapdown track -o NAME.csv`` (by its first line)."""
+    from ..evaluation import _CSV_MARK
+    from ..io._common import read_head
+
+    p = Path(path)
+    return p.is_file() and read_head(p, len(_CSV_MARK)) == _CSV_MARK
+
+
+def _load_reference(path: str, format: str | None):
+    """:func:`strapdown.load` of the reference; the CSV of ``strapdown track`` becomes the
+    same kind of Recording a TUM file does (poses as the truth, no inertial readings)."""
+    import numpy as np
+
+    import strapdown as sd
+
+    from ..evaluation import read_trajectory
+
+    if format is not None or not _is_track_csv(path):
+        return sd.load(path, format=format)
+    t, pos, q = read_trajectory(path)
+    n = len(t)
+    nan3 = np.full((n, 3), np.nan)
+    truth = sd.Truth(quat_wxyz=q, quat_valid=np.isfinite(q).all(axis=1), pos=pos,
+                     pos_valid=np.isfinite(pos).all(axis=1), pos_frame="enu")
+    return sd.Recording(t=t, gyr=nan3, acc=nan3.copy(), source=str(path), truth=truth,
+                        valid=np.zeros(n, bool),
+                        meta={"format": "strapdown track CSV", "kind": "trajectory"})
+
+
 def _require_trajectory(path: str) -> None:
-    """Raise ValueError if ``path`` is plainly a recording, not a TUM trajectory (say what to
-    run); a damaged TUM file falls through to the reader's own message."""
+    """Raise ValueError if ``path`` is plainly a recording or an orientation estimate, not a
+    trajectory (say what to run); a damaged TUM file falls through to the reader's own
+    message."""
     import strapdown as sd
 
     from ..io import ReadError, tum
     from ..io._common import read_head
 
     p = Path(path)
-    if not p.is_file():
+    if not p.is_file() or _is_track_csv(path):
         return  # the reader names a missing file or a folder
     head = read_head(p)
+    if head.startswith(b"t (s),quat_w"):
+        raise ValueError(f"{p}: an orientation estimate ('strapdown orient' CSV: no "
+                         f"positions); score it with 'strapdown eval {p.name} REFERENCE "
+                         f"--orientation', or give a trajectory (TUM, or 'strapdown track -o "
+                         f"NAME.csv')")
     if not head.strip() or tum.sniff(p, head):
         return
     try:
@@ -121,8 +157,6 @@ def _offset_rows(off) -> list[tuple]:
 
 def _eval_orientation(args: argparse.Namespace, rep) -> int:
     """``eval --orientation``: BROAD-protocol errors of an orientation estimate."""
-    import strapdown as sd
-
     from ..orientation_eval import evaluate_orientation, read_orientation
 
     for flag, given in (("--plot", args.plot), ("--time-offset", args.time_offset),
@@ -130,8 +164,13 @@ def _eval_orientation(args: argparse.Namespace, rep) -> int:
         if given:
             raise ValueError(f"{flag} belongs to position scoring; with --orientation give "
                              f"'--orientation yaw' to remove a heading offset")
-    t, q = read_orientation(args.estimate)
-    ref = sd.load(args.reference, format=args.format)
+    if _is_track_csv(args.estimate):  # its quaternions are sensor→ENU as well
+        from ..evaluation import read_trajectory
+
+        t, _, q = read_trajectory(args.estimate)
+    else:
+        t, q = read_orientation(args.estimate)
+    ref = _load_reference(args.reference, args.format)
     ev = evaluate_orientation((t, q), ref, align="yaw" if args.orientation == "yaw" else "none")
     print(f"{args.estimate} against {args.reference}")
     print(ev.summary())
@@ -172,7 +211,10 @@ def _eval(args: argparse.Namespace, rep) -> int:
                       f"at sample {int(np.argmax(bad))}) left out of the scoring", RepairWarning,
                       stacklevel=2)
         t, pos, quat = t[~bad], pos[~bad], quat[~bad]
-    ref = sd.load(args.reference, format=args.format)
+    if len(t) < 2:
+        raise ValueError(f"{args.estimate}: {len(t)} pose(s) with finite positions; expected a "
+                         f"trajectory of at least 2")
+    ref = _load_reference(args.reference, args.format)
     tr = ref.truth
     if tr is None or (tr.pos is None and tr.checkpoints is None):
         raise ValueError(f"{args.reference}: no reference positions in this file (expected "
