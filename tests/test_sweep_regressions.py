@@ -274,3 +274,20 @@ def test_eval_explains_an_orientation_csv_or_a_single_pose_given_as_the_estimate
     assert main(["eval", str(one), str(ref)]) == 2
     err = capsys.readouterr().err
     assert f"{one}: 1 pose(s)" in err and "at least 2" in err
+
+
+def test_magnetometer_plot_as_svg_stays_small(tmp_path):
+    # Was: every sample a vector marker: 'calibrate mag' of a 200 s BROAD trial with
+    # '--plot p.svg' wrote a 23 MB SVG in 8 s (the PNG is unchanged by the fix).
+    from strapdown.calibration.plot import plot_magnetometer
+
+    rng = np.random.default_rng(1)
+    d = rng.normal(size=(10_000, 3))
+    field = 48.0 * d / np.linalg.norm(d, axis=1, keepdims=True)
+    raw = field * [1.1, 0.95, 1.0] + [12.0, -7.0, 3.0]
+    cal = sd.calibrate_magnetometer(raw)
+    assert cal.hard_iron == pytest.approx([12.0, -7.0, 3.0], abs=0.5)
+    svg = plot_magnetometer(raw, cal, tmp_path / "m.svg")
+    text = svg.read_text(encoding="utf-8")
+    assert "<image" in text  # the markers as one embedded raster per panel
+    assert svg.stat().st_size < 1_500_000

@@ -28,7 +28,8 @@ def plot_magnetometer(raw, cal, path: str | Path, *, title: str = "") -> Path:
     fig.subplots_adjust(wspace=0.35)
     for i, (pts, name) in enumerate(((raw, "raw"), (cor, "corrected"))):
         ax = fig.add_subplot(1, 3, i + 1, projection="3d")
-        ax.scatter(*pts.T, s=3, c=np.linalg.norm(pts, axis=1), cmap="viridis")
+        # rasterized: tens of thousands of markers would make an SVG/PDF of tens of MB
+        ax.scatter(*pts.T, s=3, c=np.linalg.norm(pts, axis=1), cmap="viridis", rasterized=True)
         if name == "corrected":
             u, v = np.mgrid[0:2 * np.pi:30j, 0:np.pi:15j]
             f = cal.field_strength
