@@ -291,3 +291,23 @@ def test_magnetometer_plot_as_svg_stays_small(tmp_path):
     text = svg.read_text(encoding="utf-8")
     assert "<image" in text  # the markers as one embedded raster per panel
     assert svg.stat().st_size < 1_500_000
+
+
+@pytest.mark.parametrize("command", ["record", "stream"])
+def test_record_and_stream_say_the_sensor_asked_for_is_not_on_the_board(tmp_path, capsys,
+                                                                        command):
+    # Was: "no sample frame decoded (16287 bytes read); is it a strapdown stream ... at the
+    # right baud rate?" for a good capture of sensor 0 read with --sensor 4.
+    from strapdown.devices.simulated import simulated_stream
+
+    cap = tmp_path / "cap.bin"
+    cap.write_bytes(simulated_stream("ICM-20948", duration=1.0, sensor=2))
+    out = tmp_path / "r.csv"
+    extra = ["-o", str(out)] if command == "record" else []
+    assert main([command, str(cap), "--sensor", "4", *extra]) == 2
+    err = capsys.readouterr().err
+    assert "no samples of sensor 4 (--sensor); the stream holds sensor 2" in err
+    assert "baud" not in err and not out.exists()
+    assert main([command, str(cap), "--sensor", "2", *extra]) == 0
+    if command == "record":
+        assert len(sd.load(out)) == 100

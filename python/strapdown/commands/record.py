@@ -21,13 +21,44 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def recorder(sensor: int | None):
+    """A :class:`~strapdown.devices.Recorder` keeping ``sensor`` (None: all) that also notes
+    every sensor index the stream carried, so that a --sensor the board does not have is told
+    apart from a stream that decoded to nothing (see :func:`nothing_decoded`)."""
+    import numpy as np
+
     from ..devices import Recorder
+
+    class _Noting(Recorder):
+        def __init__(self, sensors: set[int] | None) -> None:
+            super().__init__(sensors)
+            self.seen: set[int] = set()
+
+        def add(self, chunk, host_time):
+            if len(chunk):
+                self.seen.update(np.unique(chunk.samples["sensor"]).tolist())
+            return super().add(chunk, host_time)
+
+    return _Noting(None if sensor is None else {sensor})
+
+
+def nothing_decoded(src_name: str, rec, n_bytes: int, sensor: int | None) -> str:
+    """Why no recording came out of a stream: the --sensor is not on the board, or nothing
+    decoded at all."""
+    seen = sorted(getattr(rec, "seen", set()))
+    if sensor is not None and seen:
+        return (f"{src_name}: no samples of sensor {sensor} (--sensor); the stream holds "
+                f"sensor{'s' if len(seen) > 1 else ''} {', '.join(map(str, seen))}")
+    return (f"{src_name}: no sample frame decoded ({n_bytes} bytes read); is it a strapdown "
+            f"stream (docs/stream_protocol.md) at the right baud rate?")
+
+
+def run(args: argparse.Namespace) -> int:
     from ..devices.recorder import StreamSummary, run_session, write_recordings
 
     check_output(args.output, "recording CSV")
     src = open_from_args(args, realtime=False)
-    rec = Recorder(None if args.sensor is None else {args.sensor})
+    rec = recorder(args.sensor)
     print(f"recording {src.name} (Ctrl-C to stop)", file=sys.stderr)
     with src:
         stopped, dec = run_session(src, recorder=rec, duration=args.duration,
@@ -38,9 +69,8 @@ def run(args: argparse.Namespace) -> int:
     for line in summary.lines():
         print(line)
     if not recs:
-        raise ValueError(f"{src.name}: no sample frame decoded ({dec.stats['bytes']} bytes "
-                         f"read); is it a strapdown stream (docs/stream_protocol.md) at the "
-                         f"right baud rate? Nothing written")
+        raise ValueError(nothing_decoded(src.name, rec, dec.stats["bytes"], args.sensor)
+                         + ". Nothing written")
     for p in write_recordings(recs, args.output, summary):
         print(f"wrote {p}")
     if summary.lost:

@@ -210,14 +210,15 @@ class LiveView:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..devices import Decoder, Recorder
+    from ..devices import Decoder
     from ..devices.recorder import StreamSummary, run_session, write_recordings
     from ._common import check_output
+    from .record import nothing_decoded, recorder
 
     if args.output:
         check_output(args.output, "recording CSV")
     src = open_from_args(args, realtime=True)
-    rec = Recorder(None if args.sensor is None else {args.sensor})
+    rec = recorder(args.sensor)
     view = LiveView(args.every, sensor=args.sensor,
                     foot=FootView(rec.infos) if args.foot else None)
     view.decoder = Decoder()
@@ -238,6 +239,7 @@ def run(args: argparse.Namespace) -> int:
         for p in write_recordings(recs, args.output, summary):
             print(f"wrote {p}")
     if not recs:
-        print(f"strapdown stream: no sample frame decoded from {src.name}", file=sys.stderr)
+        why = nothing_decoded(src.name, rec, dec.stats["bytes"], args.sensor)
+        print(f"strapdown stream: {why}", file=sys.stderr)
         return 2
     return 0
