@@ -311,3 +311,41 @@ def test_record_and_stream_say_the_sensor_asked_for_is_not_on_the_board(tmp_path
     assert main([command, str(cap), "--sensor", "2", *extra]) == 0
     if command == "record":
         assert len(sd.load(out)) == 100
+
+
+def _handheld_walk(tmp_path: Path) -> Path:
+    """The simulator's hand-held walk (no barometer, no date) as strapdown CSV."""
+    out = tmp_path / "walk.csv"
+    assert main(["simulate", "--motion", "report_walk", "-o", str(out)]) == 0
+    return out
+
+
+def test_track_handheld_prints_a_warning_once_not_again_as_a_note(tmp_path, capsys):
+    # Was: "no barometer; ..." on stderr as a PdrWarning and again on stdout as "note: ...";
+    # a folder run printed it as "FILE: note: FILE: no barometer" beside the warning.
+    walk = _handheld_walk(tmp_path)
+    capsys.readouterr()
+    for argv in (["track", str(walk), "--mode", "handheld"],
+                 ["track", str(walk), str(walk.with_name("walk2.csv")), "--mode", "handheld"]):
+        if len(argv) > 4:
+            walk.with_name("walk2.csv").write_bytes(walk.read_bytes())
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            main(argv)
+        cap = capsys.readouterr()
+        said = [str(c.message) for c in caught] + cap.out.splitlines() + cap.err.splitlines()
+        baro = [s for s in said if "no barometer" in s]
+        assert len(baro) == len(argv) - 3, baro  # once per recording
+        assert not any(s.count(str(walk)) > 1 for s in said)
+
+
+def test_track_handheld_declination_note_names_the_command_line_options(tmp_path, capsys):
+    # Was: "(give declination_deg= for true north)", the Python keyword only.
+    walk = _handheld_walk(tmp_path)
+    capsys.readouterr()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["track", str(walk), "--mode", "handheld"]) == 0
+    out = capsys.readouterr().out
+    line = next(ln for ln in out.splitlines() if "declination 0°" in ln)
+    assert "--declination DEG" in line and "--start-latlon" in line

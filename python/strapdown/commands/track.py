@@ -168,6 +168,13 @@ def _evaluate(rec, traj):
     return sd.evaluate(traj, rec, align=kind)
 
 
+def _notes_not_warned(traj, caught) -> list[str]:
+    """The tracker's notes without those it also raised as warnings (the hand-held tracker
+    keeps each warning among its notes; printed twice they read as two problems)."""
+    warned = {str(w.message) for w in caught}
+    return [n for n in traj.meta.get("notes", []) if n not in warned]
+
+
 def _warn_mag_unused(args: argparse.Namespace, rec) -> None:
     """--mag asked for on a recording without a magnetometer: the strapdown mode runs 6-D
     without a word otherwise (the foot INS warns by itself)."""
@@ -264,10 +271,13 @@ def _track(args: argparse.Namespace, file: str, rep) -> int:
     _warn_mag_unused(args, rec)
     print(rec)
     kw = _mode_settings(args)
-    traj = sd.track(rec, mode=args.mode, **kw,
-                    **(track_kw(args, rec) if args.mode == "handheld" else {}))
+    with warnings.catch_warnings(record=True) as caught:
+        traj = sd.track(rec, mode=args.mode, **kw,
+                        **(track_kw(args, rec) if args.mode == "handheld" else {}))
+    for w in caught:
+        warnings.warn(w.message, w.category, stacklevel=1)
     if args.mode == "handheld":
-        for note in traj.meta["notes"]:
+        for note in _notes_not_warned(traj, caught):
             print(f"note: {note}")
         if args.start_latlon is not None or args.declination is not None:
             print(f"declination used: {traj.meta['handheld'].declination_deg:+.2f}° (east "
@@ -462,7 +472,8 @@ def _batch(args: argparse.Namespace) -> int:
                                 **(track_kw(args, rec) if args.mode == "handheld" else {}))
                 ev = _evaluate(rec, traj)
                 row = _row(path, rec, traj, ev)
-                messages += [f"{path}: note: {note}" for note in traj.meta.get("notes", [])]
+                messages += [note if str(path) in note else f"{path}: note: {note}"
+                             for note in _notes_not_warned(traj, caught)]
                 if out is not None:
                     traj.write_tum(out / f"{path.stem}.tum")
                 if args.plot is not None:

@@ -151,8 +151,9 @@ def track_handheld(rec: Recording, start: Start | dict | None = None, *,
                 declination_deg = 0.0
         else:
             declination_deg = 0.0
-            notes.append("declination 0°: no start latitude/longitude or date (give "
-                         "declination_deg= for true north)")
+            notes.append("declination 0°: no start latitude/longitude or date (for true "
+                         "north give declination_deg=, on the command line --declination DEG "
+                         "or --start-latlon LAT LON)")
     decl = math.radians(declination_deg)
     walking = _walking(t, steps, s.max_interval)
     drift_fitted = mag_trusted = False
