@@ -33,7 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="rest at each attitude, s (default 2)")
     p.add_argument("--rate", type=positive, default=100.0, help="sample rate, Hz (default 100)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("-o", "--output", default="simulated.csv", help="CSV to write")
+    p.add_argument("-o", "--output", default="simulated.csv",
+                   help="CSV to write (default: simulated.csv here)")
     p.add_argument("--truth", metavar="CSV", help="also write the true orientation (quat_wxyz)")
     p.add_argument("--rig", action="store_true",
                    help="the report's board: LSM9DS1, ICM-20948 and BNO055 (own mounting, "
