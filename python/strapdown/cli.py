@@ -8,12 +8,23 @@ import os
 import sys
 import warnings
 
-from .commands import bench, calibrate, demo, fuse, orient, record, simulate, stream, track
+from .commands import (
+    bench,
+    calibrate,
+    demo,
+    fuse,
+    info,
+    orient,
+    record,
+    simulate,
+    stream,
+    track,
+)
 from .commands import eval as eval_cmd
 from .commands._common import os_message
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = (demo, calibrate, orient, track, eval_cmd, fuse, stream, record, simulate, bench)
+COMMANDS = (demo, info, calibrate, orient, track, eval_cmd, fuse, stream, record, simulate, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:
