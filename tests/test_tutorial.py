@@ -36,6 +36,8 @@ def _rms_error(orient_csv, truth_csv) -> float:
 def test_tutorial_calibrate_then_orient_then_track(sessions, capsys):
     d = sessions
     capsys.readouterr()
+    out = _cli(capsys, "info", d / "walk.csv")
+    assert "2839 samples over 28.38 s, 100 Hz" in out and "(1.09" in out and "check:" not in out
     # the default multi-position fit refuses six poses, with the reason
     assert main(["calibrate", "accel", str(d / "six.csv"), "-o", str(d / "x.json")]) == 1
     assert "need at least 9" in capsys.readouterr().out
