@@ -349,3 +349,33 @@ def test_track_handheld_declination_note_names_the_command_line_options(tmp_path
     out = capsys.readouterr().out
     line = next(ln for ln in out.splitlines() if "declination 0°" in ln)
     assert "--declination DEG" in line and "--start-latlon" in line
+
+
+def _unwritable_for_root() -> Path | None:
+    """A path that os.access says root may write but a write fails (sysfs), or None."""
+    import os
+
+    p = Path("/sys/strapdown_probe.html")
+    if os.name != "posix" or os.geteuid() != 0 or not os.access("/sys", os.W_OK):
+        return None
+    try:
+        with open(p, "ab"):
+            return None
+    except OSError:
+        return p
+
+
+@pytest.mark.skipif(_unwritable_for_root() is None,
+                    reason="needs root and a folder whose writes fail despite os.access (sysfs)")
+def test_report_path_that_cannot_be_written_is_refused_before_the_work(capsys):
+    # Was: as root, os.access passed /sys/b.html, so 'bench --report' ran the whole benchmark
+    # and only then failed to write it.
+    from strapdown.report import ReportError, check_writable
+
+    p = _unwritable_for_root()
+    with pytest.raises(ReportError, match="cannot write the HTML report"):
+        check_writable(p)
+    assert main(["bench", "--builtin", "--quick", "--report", str(p)]) == 2
+    cap = capsys.readouterr()
+    assert "cannot write the HTML report" in cap.err
+    assert "repetition" not in cap.out + cap.err  # refused before any benchmark ran

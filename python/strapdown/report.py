@@ -220,6 +220,17 @@ def check_writable(path: str | Path) -> Path:
                           "exist")
     if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
         raise ReportError(f"{p}: cannot write the HTML report: permission denied")
+    # os.access grants root everything, also where the write then fails (sysfs, some network
+    # mounts): probe it as the write will (an existing file is not changed).
+    existed = p.exists()
+    try:
+        with open(p, "ab"):
+            pass
+    except OSError as exc:
+        raise ReportError(f"{p}: cannot write the HTML report: "
+                          f"{(exc.strerror or str(exc)).lower()}") from None
+    if not existed:
+        p.unlink()
     return p
 
 

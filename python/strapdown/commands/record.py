@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         print(line)
     if not recs:
         raise ValueError(nothing_decoded(src.name, rec, dec.stats["bytes"], args.sensor)
-                         + ". Nothing written")
+                         + " (nothing written)")
     for p in write_recordings(recs, args.output, summary):
         print(f"wrote {p}")
     if summary.lost:
