@@ -379,3 +379,18 @@ def test_report_path_that_cannot_be_written_is_refused_before_the_work(capsys):
     cap = capsys.readouterr()
     assert "cannot write the HTML report" in cap.err
     assert "repetition" not in cap.out + cap.err  # refused before any benchmark ran
+
+
+@pytest.mark.parametrize("mode", ["foot", "strapdown", "handheld"])
+def test_time_stamp_errors_print_plain_numbers_not_numpy_reprs(mode):
+    # Was: "sample 1 (t=np.float64(0.0)) is not" (numpy 2's repr of a scalar).
+    n = 100
+    t = np.arange(n) / 100.0
+    t[40] = t[39]
+    rec = sd.Recording(t=t, gyr=np.zeros((n, 3)), acc=np.tile([0.0, 0.0, 9.81], (n, 1)),
+                       source="dup.csv")
+    with pytest.raises(ValueError) as e:
+        sd.track(rec, mode=mode)
+    msg = str(e.value)
+    assert "np.float64" not in msg and "dup.csv" in msg
+    assert "40" in msg and "0.39" in msg  # the sample and its time

@@ -371,7 +371,7 @@ def rpe(t: np.ndarray, est: np.ndarray, ref: np.ndarray, *, delta: float,
         if len(back):
             i = int(back[0]) + 1
             raise ValueError(f"rpe: t must be finite and non-decreasing; sample {i} is at "
-                             f"{t[i]!r} s after {t[i - 1]!r} s")
+                             f"{float(t[i])!r} s after {float(t[i - 1])!r} s")
     out = _core.metrics_rpe(t, est, ref, float(delta), unit)
     if out is None:
         return dict(rmse=math.nan, mean=math.nan, median=math.nan, max=math.nan, n=0)

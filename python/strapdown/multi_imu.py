@@ -89,7 +89,7 @@ def _check(recs: Sequence[Recording]) -> None:
         if not np.all(np.isfinite(r.t)) or np.any(dt <= 0):
             k = int(np.argmax(~(dt > 0))) + 1 if np.any(~(dt > 0)) else 0
             raise FusionError(f"fuse_imus: {_name(r, i)}: time stamps must be finite and "
-                              f"strictly increasing (sample {k}: t={r.t[k]!r} s)")
+                              f"strictly increasing (sample {k}: t={float(r.t[k])!r} s)")
 
 
 def _usable(rec: Recording) -> np.ndarray:

@@ -80,7 +80,7 @@ def _fix_sigmas(value: Any, m: int) -> np.ndarray:
     ok = np.isfinite(sig) & (sig > 0)
     if not ok.all():
         j = int(np.flatnonzero(~ok)[0])
-        raise ValueError(f"fix_sigma_m[{j}] = {sig[j]!r}: a 1-σ must be finite and > 0 m")
+        raise ValueError(f"fix_sigma_m[{j}] = {float(sig[j])!r}: a 1-σ must be finite and > 0 m")
     return sig
 
 

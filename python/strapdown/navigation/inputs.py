@@ -26,8 +26,9 @@ def _clean_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     dt[1:] = np.diff(t)
     if not np.all(np.isfinite(t)) or np.any(dt[1:] <= 0):
         k = int(np.flatnonzero(~np.isfinite(t) | np.r_[False, dt[1:] <= 0])[0])
+        after = f", after {float(t[k - 1])!r} s" if k else ""
         raise ValueError(f"{rec.source or 'recording'}: time stamps must be finite and strictly "
-                         f"increasing; sample {k} (t={t[k]!r}) is not")
+                         f"increasing; sample {k} (t = {float(t[k])!r} s{after}) is not")
     gyr = np.array(rec.gyr, np.float64)
     acc = np.array(rec.acc, np.float64)
     mag = None if rec.mag is None else np.array(rec.mag, np.float64)

@@ -21,11 +21,12 @@ def _check(rec: Recording) -> None:
         raise ValueError(f"{src}: {len(t)} samples, need at least 10 for step detection")
     if not np.isfinite(t).all():
         i = int(np.argmax(~np.isfinite(t)))
-        raise ValueError(f"{src}: time stamp {i} is {t[i]!r}, expected finite seconds")
+        raise ValueError(f"{src}: time stamp {i} is {float(t[i])!r}, expected finite seconds")
     d = np.diff(t)
     if (d <= 0).any():
         i = int(np.argmax(d <= 0)) + 1
-        raise ValueError(f"{src}: time stamp {i} ({t[i]!r} s) does not increase")
+        raise ValueError(f"{src}: time stamp {i} ({float(t[i])!r} s, after "
+                         f"{float(t[i - 1])!r} s) does not increase")
 
 
 def _fill_rows(t: np.ndarray, a: np.ndarray, name: str, notes: list[str]) -> np.ndarray:
