@@ -394,3 +394,21 @@ def test_time_stamp_errors_print_plain_numbers_not_numpy_reprs(mode):
     msg = str(e.value)
     assert "np.float64" not in msg and "dup.csv" in msg
     assert "40" in msg and "0.39" in msg  # the sample and its time
+
+
+def test_simulate_refuses_a_motion_name_a_negative_duration_and_a_rate_list_of_wrong_length():
+    # Was: AttributeError "'str' object has no attribute 'duration'"; duration=-1 an empty
+    # recording without a word; rate=[100, 200] for three IMUs a numpy broadcast error.
+    m = sd.Motion.rotation_sequence("sphere", 4, hold=0.5)
+    with pytest.raises(TypeError, match="motion must be a Motion"):
+        sd.simulate("sphere", "ideal", 100.0)
+    with pytest.raises(TypeError, match="motion must be a Motion"):
+        sd.simulate_rig("sphere")
+    with pytest.raises(ValueError, match="duration must be"):
+        sd.simulate(m, "ideal", 100.0, duration=-1.0)
+    with pytest.raises(ValueError, match="rate has 2 values for 3 IMUs"):
+        sd.simulate_rig(m, rate=[100.0, 200.0])
+    # what still works: 0 s is one sample; one rate per IMU
+    assert len(sd.simulate(m, "ideal", 100.0, duration=0.0)) == 1
+    rig = sd.simulate_rig(m, rate=[100.0, 200.0, 50.0])
+    assert [round(r.rate) for r in rig.imus] == [100, 200, 50]

@@ -598,10 +598,17 @@ def simulate(motion: Motion, imu_model: ImuModel | str, rate: float, *, seed: in
     hard_iron, soft_iron, noise...), ``g``, ``field_enu_uT``, ``dip_deg``, ``static`` and
     ``saturated`` masks. The same ``seed`` gives the same recording.
     """
+    if not isinstance(motion, Motion):
+        raise TypeError(f"simulate: motion must be a Motion (e.g. Motion.rotation_sequence("
+                        f"'sphere'), Motion.report_walk()), got {type(motion).__name__} "
+                        f"{motion!r:.40}")
     m = _by_name(imu_model) if isinstance(imu_model, str) else imu_model
     if not (np.isfinite(rate) and rate > 0):
         raise ValueError(f"simulate: rate must be a positive number of Hz, got {rate}")
     dur = motion.duration if duration is None else float(duration)
+    if not (np.isfinite(dur) and dur >= 0):
+        # a negative span would return an empty recording without a word
+        raise ValueError(f"simulate: duration must be a finite number of s >= 0, got {duration}")
     n = int(np.floor(dur * rate + 1e-9)) + 1
     return _simulate_at(motion, m, np.arange(n) / rate, rate, seed)
 
@@ -741,11 +748,19 @@ def simulate_rig(motion: Motion, models=("LSM9DS1", "ICM-20948", "BNO055"), *,
         ``truth.extra`` has what :func:`simulate` puts there plus ``mounting_wxyz``,
         ``lever_arm_m``, ``clock_offset_s`` and ``t_true`` (the true sample instants, s).
     """
+    if not isinstance(motion, Motion):
+        raise TypeError(f"simulate_rig: motion must be a Motion (e.g. Motion.report_walk()), "
+                        f"got {type(motion).__name__} {motion!r:.40}")
     models = [models] if isinstance(models, (str, ImuModel)) else list(models)
     k = len(models)
     if k < 1:
         raise ValueError("simulate_rig: give at least one IMU model")
-    rates = np.broadcast_to(np.asarray(rate, float), (k,)).copy()
+    rates = np.atleast_1d(np.asarray(rate, float))
+    if rates.shape not in ((1,), (k,)):
+        names = ", ".join(getattr(m, "name", str(m)) for m in models)
+        raise ValueError(f"simulate_rig: rate has {rates.size} values for {k} IMUs; give one "
+                         f"for all or one per IMU ({names})")
+    rates = np.broadcast_to(rates, (k,)).copy()
     if not np.all(np.isfinite(rates) & (rates > 0)) or not (np.isfinite(camera_rate)
                                                             and camera_rate > 0):
         raise ValueError(f"simulate_rig: rates must be positive numbers of Hz, got rate="
