@@ -411,4 +411,5 @@ def test_simulate_refuses_a_motion_name_a_negative_duration_and_a_rate_list_of_w
     # what still works: 0 s is one sample; one rate per IMU
     assert len(sd.simulate(m, "ideal", 100.0, duration=0.0)) == 1
     rig = sd.simulate_rig(m, rate=[100.0, 200.0, 50.0])
-    assert [round(r.rate) for r in rig.imus] == [100, 200, 50]
+    # (the stamps carry 0.5 ms jitter, so the median rate is near, not at, the nominal)
+    assert [r.rate for r in rig.imus] == pytest.approx([100.0, 200.0, 50.0], rel=0.02)
