@@ -413,3 +413,20 @@ def test_simulate_refuses_a_motion_name_a_negative_duration_and_a_rate_list_of_w
     rig = sd.simulate_rig(m, rate=[100.0, 200.0, 50.0])
     # (the stamps carry 0.5 ms jitter, so the median rate is near, not at, the nominal)
     assert [r.rate for r in rig.imus] == pytest.approx([100.0, 200.0, 50.0], rel=0.02)
+
+
+def test_fuse_mag_warns_when_the_magnetometers_disagree_uncalibrated():
+    # Was: fuse_imus(mag=True) (strapdown fuse --mag, "only if each is calibrated") averaged
+    # magnetometers with different hard iron without a word.
+    m = sd.Motion.rotation_sequence("sphere", 8, hold=0.5)
+    for models, expect in ((("ideal", "ideal", "ideal"), 0),
+                           (("LSM9DS1", "ICM-20948", "BNO055"), 2)):
+        rig = sd.simulate_rig(m, models, seed=3)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            fused = sd.fuse_imus(list(rig.imus), mag=True)
+        said = [str(c.message) for c in caught if "differs from the first one's" in
+                str(c.message)]
+        assert len(said) == expect, said
+        assert fused.mag is not None and np.isfinite(fused.mag).all()
+    assert all("calibrate" in s for s in said)

@@ -244,6 +244,29 @@ def _as_rotations(mounting: Any, k: int, ref: int) -> list[Rotation]:
     return [r[ref].inv() * r[i] for i in range(k)]  # relative to the reference's own row
 
 
+#: ``mag=True``: co-located magnetometers, calibrated and turned into one frame, see the
+#: same field (a disturbance too); a median difference above this share of the field is
+#: warned about as uncalibrated hard/soft iron.
+MAG_DISAGREEMENT_MAX = 0.2
+
+
+def _mag_disagreement(m_rot: np.ndarray) -> dict[int, float]:
+    """Median |m_i − m_first| / median |m_first| of each magnetometer (K, N, 3, one frame)
+    above :data:`MAG_DISAGREEMENT_MAX`, against the first one that has readings."""
+    have = [i for i in range(len(m_rot)) if np.isfinite(m_rot[i]).all(axis=1).any()]
+    if len(have) < 2:
+        return {}
+    first = m_rot[have[0]]
+    scale = np.nanmedian(np.linalg.norm(first, axis=1))
+    out = {}
+    for i in have[1:]:
+        d = np.linalg.norm(m_rot[i] - first, axis=1)
+        d = d[np.isfinite(d)]
+        if len(d) and scale > 0 and np.median(d) / scale > MAG_DISAGREEMENT_MAX:
+            out[i] = float(np.median(d) / scale)
+    return out
+
+
 def fuse_imus(recordings: Sequence[Recording], *, reference: int = 0,
               time_offsets: str | Sequence[float] = "estimate", max_offset_s: float = 0.5,
               mounting: str | Any = "estimate", noise: dict | None = None,
@@ -497,6 +520,11 @@ def fuse_imus(recordings: Sequence[Recording], *, reference: int = 0,
     if use_mag:
         m_rot = np.stack([mags[i] @ mats[i].T if mags[i] is not None
                           else np.full((len(t), 3), np.nan) for i in range(k)])
+        for i, d in _mag_disagreement(m_rot).items():
+            warn(f"fuse_imus: {_name(recs[i], i)}: its magnetometer, turned into the "
+                 f"reference's frame, differs from the first one's by {d:.0%} of the field "
+                 f"(median): hard/soft iron not removed? Each sensor's own offset corrupts "
+                 f"the fused field; calibrate each first (strapdown calibrate mag)")
         s = np.where(np.isfinite(sig["mag"]), sig["mag"], np.inf)
         m_f, w_m = average(m_rot, s)
 
