@@ -520,9 +520,9 @@ def fuse_imus(recordings: Sequence[Recording], *, reference: int = 0,
     if use_mag:
         m_rot = np.stack([mags[i] @ mats[i].T if mags[i] is not None
                           else np.full((len(t), 3), np.nan) for i in range(k)])
-        for i, d in _mag_disagreement(m_rot).items():
+        for i, share in _mag_disagreement(m_rot).items():
             warn(f"fuse_imus: {_name(recs[i], i)}: its magnetometer, turned into the "
-                 f"reference's frame, differs from the first one's by {d:.0%} of the field "
+                 f"reference's frame, differs from the first one's by {share:.0%} of the field "
                  f"(median): hard/soft iron not removed? Each sensor's own offset corrupts "
                  f"the fused field; calibrate each first (strapdown calibrate mag)")
         s = np.where(np.isfinite(sig["mag"]), sig["mag"], np.inf)
