@@ -430,3 +430,14 @@ def test_fuse_mag_warns_when_the_magnetometers_disagree_uncalibrated():
         assert len(said) == expect, said
         assert fused.mag is not None and np.isfinite(fused.mag).all()
     assert all("calibrate" in s for s in said)
+
+
+def test_track_fixes_that_are_not_tum_say_what_the_file_was_for(tmp_path, capsys):
+    # Was: only the TUM reader's "line 1: 9 ' '-separated fields, expected 8" for --fixes.
+    src = _sim_csv(tmp_path)
+    capsys.readouterr()
+    bad = tmp_path / "fixes.txt"
+    bad.write_text("% a phone log, not poses\n1;2;3\n")
+    assert main(["track", str(src), "--fixes", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"fixes: {bad}: line 1" in err and "expected a TUM file of position fixes" in err

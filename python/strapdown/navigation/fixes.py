@@ -47,7 +47,11 @@ def _fix_arrays(fixes: Any) -> tuple[np.ndarray, np.ndarray, str]:
     if isinstance(fixes, (str, os.PathLike)):
         from ..io import read_tum
 
-        t, pos, _ = read_tum(fixes)
+        try:
+            t, pos, _ = read_tum(fixes)
+        except ValueError as e:  # the reader's words, with what the file was for
+            raise ValueError(f"fixes: {e} (expected a TUM file of position fixes, "
+                             f"'timestamp tx ty tz qx qy qz qw' per line)") from None
         what = f"fixes {os.fspath(fixes)}"
     elif isinstance(fixes, Trajectory):
         t, pos, what = fixes.t, fixes.pos, f"fixes (Trajectory {fixes.source or ''})".strip()
