@@ -441,3 +441,26 @@ def test_track_fixes_that_are_not_tum_say_what_the_file_was_for(tmp_path, capsys
     assert main(["track", str(src), "--fixes", str(bad)]) == 2
     err = capsys.readouterr().err
     assert f"fixes: {bad}: line 1" in err and "expected a TUM file of position fixes" in err
+
+
+def test_navigation_settings_out_of_range_are_refused_by_name():
+    # Was: StrapdownSettings(g=nan) gave all-NaN positions silently, DetectorSettings(ratio=0)
+    # a bare ZeroDivisionError, FootSettings(gyr_noise=-1) or (g=0) ran on.
+    n = 200
+    t = np.arange(n) / 100.0
+    rec = sd.Recording(t=t, gyr=np.zeros((n, 3)), acc=np.tile([0.0, 0.0, 9.81], (n, 1)))
+    for mode, kw, name in (("strapdown", dict(g=float("nan")), "StrapdownSettings.g"),
+                           ("foot", dict(gyr_noise=-1.0), "FootSettings.gyr_noise"),
+                           ("foot", dict(g=0.0), "FootSettings.g"),
+                           ("foot", dict(acc_attitude=2.0), "FootSettings.acc_attitude")):
+        with pytest.raises(ValueError, match=name.replace(".", r"\.")):
+            sd.track(rec, mode=mode, **kw)
+    with pytest.raises(ValueError, match=r"DetectorSettings\.ratio"):
+        sd.DetectorSettings(ratio=0.0)
+    with pytest.raises(TypeError, match="DetectorSettings"):
+        sd.FootSettings(detector=None)
+    # the defaults and zeros that mean "off" still run
+    sd.DetectorSettings(recover_gap=0.0, extra_gap=0.0, rest_s=0.0)
+    traj = sd.track(rec, mode="foot", level_sigma=0.0, zupt_pivot_height=0.0)
+    assert np.isfinite(traj.pos).all()
+    assert np.isfinite(sd.track(rec, mode="strapdown", g=9.81).pos).all()

@@ -20,6 +20,23 @@ MODES = ("foot", "strapdown", "handheld")
 G0 = 9.80665
 
 
+def _check_ranges(obj: Any, positive: tuple[str, ...], non_negative: tuple[str, ...],
+                  optional_positive: tuple[str, ...] = ()) -> None:
+    """ValueError naming the settings class and field for a number out of its range (a
+    negative noise or a zero ratio ran silently, or failed deep inside with a bare
+    ZeroDivisionError)."""
+    from ..orientation.settings import _check_num
+
+    owner = type(obj).__name__
+    for name in positive:
+        _check_num(owner, name, getattr(obj, name), positive=True)
+    for name in non_negative:
+        _check_num(owner, name, getattr(obj, name), positive=False)
+    for name in optional_positive:
+        if getattr(obj, name) is not None:
+            _check_num(owner, name, getattr(obj, name), positive=True)
+
+
 class NavigationWarning(UserWarning):
     """The input forced a repair or a guess; the trajectory's flags say where."""
 
@@ -66,6 +83,12 @@ class DetectorSettings:
     min_swing_s: float = 0.2
     rest_s: float = 0.0
     extra_gap: float = 1.25
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, ("window_s", "sigma_a", "sigma_w", "gamma_lo", "gamma_hi", "ratio",
+                             "floor_window_s", "floor_median_s"),
+                      ("min_run_s", "trim_s", "recover_gap", "min_swing_s", "rest_s",
+                       "extra_gap"), ("g",))
 
     def core_params(self, g: float) -> dict[str, float]:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
@@ -220,6 +243,24 @@ class FootSettings:
     fix_gate_prob: float | None = 0.999
     fix_gate_max_rejects: int = 3
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.detector, DetectorSettings):
+            raise TypeError(f"FootSettings.detector must be a DetectorSettings, got "
+                            f"{type(self.detector).__name__}")
+        _check_ranges(self, ("acc_noise", "gyr_noise", "zupt_sigma", "zaru_sigma",
+                             "init_pos_sigma", "init_vel_sigma", "init_tilt_sigma",
+                             "init_yaw_sigma", "init_acc_bias_sigma", "init_gyr_bias_sigma",
+                             "max_gap_s", "max_unaided_s", "init_rest_s"),
+                      ("acc_bias_walk", "gyr_bias_walk", "acc_impact_noise", "zaru_gate",
+                       "zupt_soft", "mag_sigma", "mag_norm_tol", "mag_dip_tol", "hde_sigma",
+                       "hde_window", "hde_min_stride", "hde_turn_gain", "level_sigma",
+                       "level_window", "level_slope", "heading_settle_s", "fix_yaw_baseline_m",
+                       "fix_stance_window_s"), ("g",))
+        if not 0.0 <= self.acc_attitude <= 1.0:
+            raise ValueError(f"FootSettings.acc_attitude must be within 0..1 (where in the "
+                             f"sample interval the specific force is rotated), got "
+                             f"{self.acc_attitude!r}")
+
     def core_params(self, g: float, has_mag: bool) -> dict[str, float]:
         skip = {"detector", "g", "use_mag", "hde", "init_rest_s", "gyr_bias", "zupt_sigma",
                 "zero_velocity", "smooth", "gyr_clip_sigma", "lever_arm_m",
@@ -263,3 +304,7 @@ class StrapdownSettings:
     remove_centripetal: bool = True
     g: float | None = None
     orientation_settings: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        # g NaN made every position NaN without a word
+        _check_ranges(self, (), (), ("g",))
