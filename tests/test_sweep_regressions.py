@@ -464,3 +464,13 @@ def test_navigation_settings_out_of_range_are_refused_by_name():
     traj = sd.track(rec, mode="foot", level_sigma=0.0, zupt_pivot_height=0.0)
     assert np.isfinite(traj.pos).all()
     assert np.isfinite(sd.track(rec, mode="strapdown", g=9.81).pos).all()
+
+
+def test_pdr_count_settings_given_as_floats_are_refused_by_name():
+    # Was: PdrSettings(hde_half_window=3.0) failed inside the drift elimination with
+    # "TypeError: slice indices must be integers or None".
+    for name in ("hde_half_window", "min_run", "hde_directions"):
+        with pytest.raises(ValueError, match=rf"PdrSettings\.{name} must be a whole number"):
+            sd.pdr.PdrSettings(**{name: 3.0})
+    s = sd.pdr.PdrSettings(hde_half_window=np.int64(2), min_run=4, hde_directions=4)
+    assert s.hde_half_window == 2

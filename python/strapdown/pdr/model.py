@@ -107,6 +107,12 @@ class PdrSettings:
         if not (isinstance(self.freq_window, int) and self.freq_window >= 1):
             raise ValueError(f"PdrSettings.freq_window must be a positive number of steps, got "
                              f"{self.freq_window!r}")
+        for name, low in (("min_run", 0), ("hde_directions", 1), ("hde_half_window", 0)):
+            # counts: a float (3.0) failed deep inside as "slice indices must be integers"
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ValueError(f"PdrSettings.{name} must be a whole number >= {low}, got "
+                                 f"{v!r}")
         if not (_finite(self.hde_trust_sigmas) and self.hde_trust_sigmas >= 0):
             raise ValueError(f"PdrSettings.hde_trust_sigmas must be a number >= 0, got "
                              f"{self.hde_trust_sigmas!r}")
