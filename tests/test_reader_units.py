@@ -28,8 +28,9 @@ REAL = {
     "msindoor": ("ms_indoor/F2/5dda04049191710006b5712e.txt",
                  {"acc": "m/s^2", "gyr": "rad/s", "mag": "uT", "t": "Unix ms"}),
 }
-SYNTHETIC = ("strapdown_csv", "tum", "euroc", "phyphox", "sensorlogger", "xsens")  # written
-# files (euroc: test_reader_euroc.py, xsens: test_reader_xsens.py)
+SYNTHETIC = ("strapdown_csv", "tum", "euroc", "phyphox", "sensorlogger", "xsens", "oxiod",
+             "ronin")  # written files (euroc: test_reader_euroc.py, xsens:
+# test_reader_xsens.py, oxiod and ronin: test_reader_oxiod_ronin.py)
 
 _SAME = {"g": "g", "G": "gauss", "gauss": "gauss", "uT": "uT", "µT": "uT"}
 

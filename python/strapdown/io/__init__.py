@@ -20,8 +20,10 @@ from . import (
     ipin,
     lord,
     msindoor,
+    oxiod,
     phyphox,
     pyshoe,
+    ronin,
     sensorlogger,
     strapdown_csv,
     tum,
@@ -39,8 +41,8 @@ __all__ = ["READERS", "ReadError", "RepairWarning", "formats", "load", "read_tum
 # Tried in this order by load(): the binary formats first, then the text formats whose
 # headers are most specific (x-io's and Xsens' named columns would also pass the strapdown CSV
 # sniffer).
-READERS: tuple[ModuleType, ...] = (broad, pyshoe, lord, xio, ipin, msindoor, euroc, tum,
-                                    phyphox, sensorlogger, xsens, strapdown_csv)
+READERS: tuple[ModuleType, ...] = (broad, pyshoe, lord, xio, ronin, ipin, msindoor, euroc,
+                                    oxiod, tum, phyphox, sensorlogger, xsens, strapdown_csv)
 
 
 def _name(mod: ModuleType) -> str:
