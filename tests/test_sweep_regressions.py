@@ -474,3 +474,23 @@ def test_pdr_count_settings_given_as_floats_are_refused_by_name():
             sd.pdr.PdrSettings(**{name: 3.0})
     s = sd.pdr.PdrSettings(hde_half_window=np.int64(2), min_run=4, hde_directions=4)
     assert s.hde_half_window == 2
+
+
+def test_evaluate_refuses_mismatched_or_backward_series_and_a_zero_rpe_interval():
+    # Was: times of another length than the positions gave numpy's "fp and xp are not of the
+    # same length"; times in decreasing order "the time ranges do not overlap: estimate
+    # 9.900…0.000 s"; rpe_delta_m=0 an RPE of exactly 0; checkpoint_align='xyz' was accepted.
+    t = np.arange(100) / 10.0
+    p = np.column_stack([t, np.sin(t), 0 * t])
+    with pytest.raises(ValueError, match=r"shape \(50,\).*\(100, 3\)"):
+        sd.evaluate((t[:50], p), (t, p))
+    with pytest.raises(ValueError, match="the estimate's times go back at sample 1"):
+        sd.evaluate((t[::-1], p), (t, p))
+    with pytest.raises(ValueError, match="the reference's times go back"):
+        sd.evaluate((t, p), (t[::-1], p))
+    with pytest.raises(ValueError, match="rpe_delta_m must be a finite number > 0"):
+        sd.evaluate((t, p), (t, p), rpe_delta_m=0)
+    with pytest.raises(ValueError, match="checkpoint_align='xyz'"):
+        sd.evaluate((t, p), (t, p), checkpoint_align="xyz")
+    ev = sd.evaluate((t, p + [0.0, 0.0, 0.5]), (t, p), align="none")
+    assert ev.ate["rmse"] == pytest.approx(0.5)

@@ -477,6 +477,23 @@ class Evaluation:
         return "\n".join(lines)
 
 
+def _check_series(what: str, t: np.ndarray, pos: np.ndarray) -> None:
+    """ValueError unless ``t`` (N,) s does not decrease and ``pos`` is (N, 3) m: interpolating
+    along times that go back gives numbers, not an error (and the mismatch of N was numpy's
+    "fp and xp are not of the same length")."""
+    t = np.asarray(t)
+    pos = np.asarray(pos)
+    if t.ndim != 1 or pos.ndim != 2 or pos.shape != (len(t), 3):
+        raise ValueError(f"evaluate: {what} has times of shape {t.shape} and positions of "
+                         f"shape {pos.shape}; expected (N,) s and (N, 3) m")
+    back = np.flatnonzero(np.diff(t) < 0)
+    if len(back):
+        k = int(back[0]) + 1
+        raise ValueError(f"evaluate: {what}'s times go back at sample {k} ("
+                         f"{float(t[k])!r} s after {float(t[k - 1])!r} s); expected them "
+                         f"in increasing order")
+
+
 def _finite_estimate(t: np.ndarray, est: np.ndarray) -> None:
     """A ValueError naming the first reference time where the associated estimate is not
     finite (the metrics would be NaN)."""
@@ -540,8 +557,18 @@ def evaluate(traj: Trajectory | str | Path | tuple, ref: Any, *, align: str | No
     """
     t_est, p_est, q_est = _est_arrays(traj)
     kind = align or "se3"
+    for name, v in (("align", kind), ("checkpoint_align", checkpoint_align)):
+        if v not in ALIGNMENTS:
+            raise ValueError(f"evaluate: {name}={v!r} is not one of {ALIGNMENTS}")
+    for name, d in (("rpe_delta_m", rpe_delta_m), ("rpe_delta_s", rpe_delta_s)):
+        if not (isinstance(d, (int, float, np.number)) and math.isfinite(d) and d > 0):
+            # 0 or less paired every sample with itself: an RPE of exactly 0
+            raise ValueError(f"evaluate: {name} must be a finite number > 0, got {d!r}")
     notes: list[str] = []
     t_ref, p_ref, cp, q_ref = _ref_arrays(ref, notes)
+    _check_series("the estimate", t_est, p_est)
+    if len(t_ref):
+        _check_series("the reference", t_ref, p_ref)
     offset = None
     if time_offset_s is not None:
         offset = _resolve_offset(time_offset_s, (t_est, p_est, q_est), (t_ref, p_ref, q_ref),
