@@ -1,7 +1,7 @@
 """Every reader of ``strapdown.load`` against damaged files (deterministic fuzzing).
 
 For each format of ``strapdown.io.READERS`` named in ``FUZZED`` (the nine readers of the first
-releases, the two phone apps' and Xsens'; gzip, MATLAB v5 compressed and v7.3 variants too) a
+releases, the phone apps', Xsens', OxIOD's and RoNIN's; gzip, MATLAB v5 compressed, v7.3 too) a
 small valid file is written from synthetic data, then ~40 seeded mutations of it (truncation
 mid-line / mid-number, a byte flipped, deleted or inserted, a line duplicated or deleted, a
 number replaced by text / empty / ``nan`` / ``1e999``, a field removed from one row, the
@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import gzip
 import io
+import json
 import struct
 import warnings
 import zipfile
@@ -44,6 +45,15 @@ import scipy.io
 
 import strapdown as sd
 from strapdown.io import READERS, RepairWarning, write_csv, write_tum
+from test_reader_oxiod_ronin import (
+    RONIN_INFO,
+    motion,
+    oxiod_rows,
+    oxiod_text,
+    ronin_arrays,
+    ronin_bytes,
+    vi_text,
+)
 from test_reader_phone_apps import phyphox_table, readings, sensorlogger_zip, simple_experiment
 
 G = 9.80665
@@ -647,6 +657,70 @@ def spec_xsens_dot() -> Spec:
                                       if ln.startswith("PacketCounter")])
 
 
+def _oxiod_rows(d: bytes) -> int:
+    """Rows of exactly 16 numbers (OxIOD's imuN.csv has no header)."""
+    return sum(1 for ln in _text_lines(d) if len(p := ln.strip().split(",")) == 16
+               and all(_num(x) for x in p))
+
+
+def _oxiod_files() -> tuple[bytes, bytes]:
+    _, rot, rates, pos, _ = motion(40, 100.0)
+    return oxiod_text(oxiod_rows(rot, rates)).encode(), vi_text(rot, pos).encode()
+
+
+def spec_oxiod() -> Spec:
+    """syn/imu1.csv damaged, its Vicon file syn/vi1.csv intact beside it."""
+    imu, vi = _oxiod_files()
+    return Spec("oxiod", "syn/imu1.csv", imu, _oxiod_rows, data_line=lambda ln: ln[:1].isdigit(),
+                header=lambda lines: [], beside={"syn/vi1.csv": vi})
+
+
+def spec_oxiod_vicon() -> Spec:
+    """syn/vi1.csv damaged, loaded through its syn/imu1.csv."""
+    imu, vi = _oxiod_files()
+    return Spec("oxiod", "syn/vi1.csv", vi, lambda d: 40, data_line=lambda ln: ln[:1].isdigit(),
+                header=lambda lines: [], beside={"syn/imu1.csv": imu}, load="syn/imu1.csv")
+
+
+def spec_ronin() -> Spec:
+    """a000_1/data.hdf5 (info.json beside it): byte damage and damaged datasets."""
+    base = {k: v for k, v in ronin_arrays(N_MAT).items() if not k.startswith("_")}
+
+    def edit(fn: Callable[[dict], None]) -> Callable[[], bytes]:
+        def make() -> bytes:
+            d = {k: np.array(v, dtype=np.float64) for k, v in base.items()}
+            fn(d)
+            return ronin_bytes(d)
+        return make
+
+    def put(key: str, idx: tuple, value: float) -> Callable[[dict], None]:
+        return lambda d: d[key].__setitem__(idx, value)
+
+    rebuild = {
+        "synced/gyro NaN reading": edit(put("synced/gyro", (7, 1), np.nan)),
+        "synced/acce Inf reading": edit(put("synced/acce", (N_MAT - 1, 0), np.inf)),
+        "synced/acce removed": edit(lambda d: d.pop("synced/acce")),
+        "synced/acce one column short": edit(
+            lambda d: d.__setitem__("synced/acce", d["synced/acce"][:, :2])),
+        "synced/acce text": edit(lambda d: d.__setitem__("synced/acce", "not numbers")),
+        "synced/time one row short": edit(
+            lambda d: d.__setitem__("synced/time", d["synced/time"][:-1])),
+        "synced/time NaN": edit(put("synced/time", (9,), np.nan)),
+        "synced/time repeated": edit(lambda d: d["synced/time"].__setitem__(
+            9, d["synced/time"][8])),
+        "synced/time reset": edit(lambda d: d["synced/time"].__setitem__(
+            slice(30, None), 0.0)),
+        "synced/game_rv text": edit(lambda d: d.__setitem__("synced/game_rv", "no")),
+        "synced/rv zero rows": edit(put("synced/rv", (slice(3, 6),), 0.0)),
+        "pose/tango_pos removed": edit(lambda d: d.pop("pose/tango_pos")),
+        "pose/tango_pos one row short": edit(
+            lambda d: d.__setitem__("pose/tango_pos", d["pose/tango_pos"][:-1])),
+        "pose/tango_pos NaN": edit(put("pose/tango_pos", (4, 2), np.nan)),
+    }
+    return Spec("ronin", "a000_1/data.hdf5", ronin_bytes(base), lambda d: N_MAT, binary=True,
+                rebuild=rebuild, beside={"a000_1/info.json": json.dumps(RONIN_INFO).encode()})
+
+
 # ------------------------------------------------------------------ the mutations
 
 
@@ -1000,6 +1074,9 @@ SPECS: dict[str, Callable[[Path], Spec]] = {
     "sensorlogger-ios-zip": spec_sensorlogger_ios_zip,
     "xsens-mt-manager": lambda tmp: spec_xsens_mt(),
     "xsens-dot": lambda tmp: spec_xsens_dot(),
+    "oxiod": lambda tmp: spec_oxiod(),
+    "oxiod-vicon": lambda tmp: spec_oxiod_vicon(),
+    "ronin": lambda tmp: spec_ronin(),
 }
 #: Fixed seeds (not hash(): that changes between runs).
 SEEDS = {name: 1000 + k for k, name in enumerate(SPECS)}
@@ -1016,7 +1093,7 @@ def _write(tmp: Path, k: int, spec: Spec, data: bytes) -> Path:
 
 #: The formats this file fuzzes (readers added later need a valid file written above).
 FUZZED = {"broad", "pyshoe", "lord", "xio", "ipin", "msindoor", "euroc", "tum", "strapdown_csv",
-          "phyphox", "sensorlogger", "xsens"}
+          "phyphox", "sensorlogger", "xsens", "oxiod", "ronin"}
 
 
 def test_every_format_is_covered(tmp_path: Path):

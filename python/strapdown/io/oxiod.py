@@ -238,6 +238,11 @@ def _truth(vpath: Path, n: int, rate: float, acc: np.ndarray, gyr: np.ndarray,
         _note(notes, f"{src}: {int((np.isfinite(norm) & ~q_ok).sum())} Vicon rotations are far "
                      f"from unit norm (first at line {int(lno[i])}, norm {norm[i]:.3g}); marked "
                      f"invalid")
+    lost = ~np.isfinite(norm)
+    if lost.any():
+        i = int(np.argmax(lost))
+        _note(notes, f"{src}: {int(lost.sum())} Vicon rotations are missing or not finite "
+                     f"(first at line {int(lno[i])}); marked invalid")
     off = q_ok & (np.abs(norm - 1.0) > NORM_TOL)
     if off.any():
         i = int(np.argmax(off))
