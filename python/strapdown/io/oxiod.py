@@ -16,7 +16,9 @@ The readings are an iPhone's CoreMotion ``CMDeviceMotion`` in the device frame (
 y up along the screen, z out of the screen): rotation rate in rad/s, ``gravity`` and
 ``userAcceleration`` in g with CoreMotion's sign (a phone lying flat reads gravity
 (0, 0, −1)), the magnetic field in µT. strapdown's specific force (+g up at rest) is therefore
-``acc = −(gravity + user_acc) · g₀`` (g₀ = 9.80665 m/s²); rate and field are used as written.
+``acc = −(gravity + user_acc) · g₀`` (g₀ = 9.80665 m/s²); rate and field are used as written
+(CMDeviceMotion's rotation rate has its bias removed by CoreMotion, its field is the calibrated
+one: ``meta["gyr_calibrated"]`` True).
 
 Time: ``t = row / rate`` s (``rate=`` Hz, default the dataset's 100 Hz). The files' ``Time``
 column is not a usable clock: the syn files print it with 5 significant digits (``1.4955e+11``
@@ -49,7 +51,10 @@ The phone's own orientation (CoreMotion ``attitude``, **the phone's estimate, no
 not north: ``XArbitraryZVertical``, heading arbitrary), composed as
 ``R = Rz(yaw) · Rx(pitch) · Ry(roll)`` — the convention that reproduces the files' gravity
 columns from the attitude (checked per file: ``meta["phone_attitude_check_deg"]``, a warning
-above 2°); the angles as read are in ``"phone_attitude_rpy_rad"``.
+above 2°); the angles as read are in ``"phone_attitude_rpy_rad"``. In that frame CoreMotion
+sets the heading from the device's initial orientation and does not hold it to north: on the
+public file above its heading relative to the Vicon frame changes by 175° between the first and
+the last row (relative to the Earth's field by 145°).
 
 Sources checked (``search`` tool): the column lists in the OxIOD loaders of the ``ahrs``
 package (``ahrs/utils/io.py`` ``load_OxIOD``: imu columns [0] Time … [15]
@@ -58,9 +63,14 @@ x, y, z, w) and of the OxIOD write-up at armanasq.github.io (same columns; the r
 remark; 100 Hz); published rows of ``syn/imu2.csv`` and ``syn/vi2.csv`` in
 jpsml/6-DOF-Inertial-Odometry (values above), whose ``dataset.py`` pairs row i of the two files
 and uses columns 4–6 and 10–12; TinyOdom-style loaders (pairing rows, ``ffill`` of missing
-values, 100 Hz); the OxIOD paper (arXiv 1809.07491). Not confirmed: the Time column's unit;
-the reference frame CoreMotion was started with (``XArbitraryZVertical`` inferred: the field
-is not along its x); whether the magnetic field is CoreMotion's calibrated one; the Nexus 5
+values, 100 Hz); the OxIOD paper (arXiv 1809.07491); Apple's CoreMotion documentation
+(CMDeviceMotion: the accelerometer measures gravity + user acceleration; ``rotationRate``
+"bias has been removed by Core Motion algorithms"; ``magneticField`` calibrated, "minus device
+bias"; CMAttitudeReferenceFrame ``xArbitraryZVertical``: z vertical, x arbitrary, set from the
+initial orientation). Not confirmed: the Time column's unit; the reference frame CoreMotion
+was started with (``XArbitraryZVertical`` inferred: the field is not along its x, and its
+heading drifts); that the files log CMDeviceMotion rather than raw sensors (the columns are
+CMDeviceMotion's properties, one for one); the Nexus 5
 files of "multi devices" (an Android phone; one public loader treats their gravity columns
 differently): they are read with the same layout, and a gravity-column magnitude far from 1 g
 is warned about.
@@ -385,6 +395,8 @@ def read(path: Path, *, rate: float = RATE_HZ,
                              "distinct": int(len(np.unique(data[:, 0])))},
         "file_units": {"t": "row index", "acc": "g", "gyr": "rad/s", "mag": "uT"},
         "sign": "CoreMotion: acc = -(gravity + user_acc) * 9.80665",
+        # CMDeviceMotion.rotationRate: bias removed by CoreMotion
+        "gyr_calibrated": True,
         "phone_attitude_check_deg": att_check,
         "repairs": notes, "notes": facts,
     }
