@@ -373,3 +373,18 @@ def test_ronin_mekf_inclination_and_evaluate(tmp_path):
     est_pos = Rotation.from_euler("z", -25, degrees=True).apply(d["_pos"]) + [5.0, 2.0, 0.0]
     ev = sd.evaluate((rec.t, est_pos), rec, align="se3")
     assert ev.ate["rmse"] < 1e-6
+
+
+def test_position_checks_warn_for_a_static_or_y_up_reference(tmp_path):
+    p, m = oxiod_files(tmp_path / "still", 300, v=(0.0, 0.0, 0.0))
+    with pytest.warns(RepairWarning, match="span only 0 m"):
+        rec = sd.load(p)
+    assert rec.meta["truth_checks"]["extent_m"] == 0.0
+    d = ronin_arrays(1000, v=(0.9, 0.0, 0.0))
+    d["pose/tango_pos"] = d["pose/tango_pos"][:, [0, 2, 1]] + np.outer(
+        np.arange(1000) / 200.0, [0.0, 0.0, 0.7])  # y up: the walk also climbs along "z"
+    with pytest.warns(RepairWarning, match="may not be z up"):
+        rec = sd.load(ronin_folder(tmp_path / "yup", d))
+    c = rec.meta["truth_checks"]
+    assert c["z_range_m"] == pytest.approx(0.7 * 999 / 200, rel=1e-6)
+    assert c["horizontal_extent_m"] == pytest.approx(0.9 * 999 / 200, rel=1e-6)

@@ -30,11 +30,12 @@ values are kept in ``meta["file_time_column"]``.
 Ground truth: ``viN.csv`` beside ``imuN.csv`` (same N; ``.gz`` too; ``truth=path`` names it,
 ``truth=False`` skips it) gives ``truth.pos`` (N, 3) m, row i at sample i, in the Vicon room
 frame :data:`FRAME` (z up, heading arbitrary: ``Truth.heading_known`` False); ``Header``
-(Vicon frame counter) and the poses as read are kept in ``truth.extra``. A check that the
-positions move (``meta["truth_checks"]["extent_m"]``) warns when they span less than
-:data:`STATIC_EXTENT_M`. The Vicon ``rotation`` (x, y, z, w) is the orientation of the
-markers' object, whose relation to the phone axes is not documented, so it becomes
-``truth.quat_wxyz`` only when the data establish it: of the quaternion as written and its
+(Vicon frame counter) and the poses as read are kept in ``truth.extra``. Checks on the positions
+(``meta["truth_checks"]``: ``extent_m``, ``horizontal_extent_m``, ``z_range_m``) warn when
+they span less than :data:`STATIC_EXTENT_M` or vary along z half as much as horizontally.
+The Vicon ``rotation`` (x, y, z, w) is the orientation of the markers' object, whose
+relation to the phone axes is not documented, so it becomes ``truth.quat_wxyz`` only when the
+data establish it: of the quaternion as written and its
 conjugate, the one that turns the mean specific force closest to +z is taken if that tilt is
 below :data:`TILT_MAX_DEG` and the rotation best mapping its angular rate onto the gyroscope's
 (Kabsch) is below :data:`BODY_MAX_DEG` (figures in ``meta["truth_checks"]``); otherwise it is
@@ -205,6 +206,25 @@ def _body_frame_deg(quat: np.ndarray, ok: np.ndarray, gyr: np.ndarray, gyr_ok: n
     return _kabsch_angle_deg(w_q[fast], w_g[fast])
 
 
+def position_checks(pos: np.ndarray, ok: np.ndarray, what: str, notes: list[str]
+                    ) -> dict[str, object]:
+    """``extent_m`` (largest range of one axis), ``horizontal_extent_m`` and ``z_range_m`` of
+    reference positions (m) in a frame said to be z up; a warning, naming ``what``, when they
+    barely move or vary along z as much as horizontally (a y-up frame, say)."""
+    if not ok.any():
+        return {}
+    r = np.ptp(pos[ok], axis=0)
+    out: dict[str, object] = {"extent_m": float(r.max()), "horizontal_extent_m": float(
+        max(r[0], r[1])), "z_range_m": float(r[2])}
+    if r.max() < STATIC_EXTENT_M:
+        _note(notes, f"{what} span only {r.max():.3g} m: the walker did not move, or the "
+                     f"tracking is broken")
+    elif max(r[0], r[1]) > 1.0 and r[2] > 0.5 * max(r[0], r[1]):
+        _note(notes, f"{what} range {r[2]:.3g} m along z and {max(r[0], r[1]):.3g} m "
+                     f"horizontally: for a walk the frame may not be z up; values not changed")
+    return out
+
+
 def _vicon_path(path: Path) -> Path | None:
     m = _IMU_NAME.match(path.name)
     if not m:
@@ -270,13 +290,7 @@ def _truth(vpath: Path, n: int, rate: float, acc: np.ndarray, gyr: np.ndarray,
     pos[:k] = pos_all[:k]
     pos_ok[:k] = ~bad_p[:k]
     pos[~pos_ok] = np.nan
-    checks: dict[str, object] = {}
-    if pos_ok.any():
-        extent = float(np.max(np.ptp(pos[pos_ok], axis=0)))
-        checks["extent_m"] = extent
-        if extent < STATIC_EXTENT_M:
-            _note(notes, f"{src}: the Vicon positions span only {extent:.3g} m: the phone did "
-                         f"not move, or the tracking is broken")
+    checks = position_checks(pos, pos_ok, f"{src}: the Vicon positions", notes)
     extra.update({"vicon_source": src, "vicon_header": header, "vicon_pos": pos_all,
                   "vicon_quat_file_wxyz": q_unit,
                   "vicon_time_column": data[:, 0]})

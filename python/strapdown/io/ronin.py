@@ -38,9 +38,9 @@ Tango phone's orientation and the IMU phone's follows only through the authors' 
 ``game_rv`` (``init_tango_ori · start_calibration · game_rv[0]*`` in their loaders), i.e. from
 the phone's own estimate; ``tango_ori`` and ``ekf_ori`` are kept in ``truth.extra``.
 ``truth.movement`` is True from ``start_frame`` on (the samples the authors' protocol scores).
-A check that the positions move (``meta["truth_checks"]["extent_m"]``) warns below
-:data:`STATIC_EXTENT_M`. A sequence without ``pose/`` (RoNIN's unannotated sequences) loads
-without ground truth, with a note.
+Checks on the positions (``meta["truth_checks"]``, as OxIOD's: extent, horizontal extent, z
+range) warn when they barely move or vary along z as much as horizontally. A sequence
+without ``pose/`` (RoNIN's unannotated sequences) loads without ground truth, with a note.
 
 The phone's own orientation (**its estimate, not truth**), in ``truth.extra``:
 ``"phone_quat_wxyz"`` from ``rv`` (device → ENU, magnetic north) and
@@ -73,6 +73,7 @@ from ..recording import Recording, Truth
 from ..rotations import quat_conj, quat_rotate
 from ._clean import RepairWarning
 from ._common import ReadError, _binary, check_plausible, clean, is_hdf5, mat_variables
+from .oxiod import position_checks
 
 __all__ = ["DESCRIPTION", "FORMAT", "FRAME", "read", "sniff"]
 
@@ -82,7 +83,6 @@ DESCRIPTION = ("RoNIN data.hdf5 (synced/time, synced/gyro, synced/acce, … ; po
 #: What ``truth.pos_frame`` says about the Tango frame.
 FRAME = "ronin-tango: Tango start-of-service frame, gravity-aligned, z up, heading arbitrary " \
         "(not ENU); the body-worn Tango phone's position"
-STATIC_EXTENT_M = 0.05
 NORM_TOL = 1e-3
 _VEC = {"gyro": 3, "gyro_uncalib": 3, "acce": 3, "linacce": 3, "grav": 3, "magnet": 3,
         "game_rv": 4, "rv": 4}
@@ -290,14 +290,8 @@ def read(path: Path, *, truth: bool = True, gyro: str = "calibrated") -> Recordi
             _note(notes, f"{src}: pose/tango_pos: {int((~pos_ok).sum())} positions not finite "
                          f"(first at sample {int(np.argmax(~pos_ok))}); marked invalid")
         pos = np.where(pos_ok[:, None], pos, np.nan)
-        tchecks: dict[str, object] = {}
-        if pos_ok.any():
-            extent = float(np.max(np.ptp(pos[pos_ok], axis=0)))
-            tchecks["extent_m"] = extent
-            if extent < STATIC_EXTENT_M:
-                _note(notes, f"{src}: the Tango positions span only {extent:.3g} m: the "
-                             f"walker did not move, or the tracking is broken")
-        meta["truth_checks"] = tchecks
+        meta["truth_checks"] = position_checks(pos, pos_ok, f"{src}: the Tango positions",
+                                               notes)
         for k in ("tango_ori", "ekf_ori"):
             q = pose.get(k)
             if q is not None:
