@@ -219,6 +219,29 @@ def test_tum_last_pose_cut_inside_its_last_number_is_dropped(tmp_path):
     assert len(traj.t) == 10
 
 
+def test_units_given_for_a_csv_are_checked_against_physics(tmp_path):
+    # readings in g and deg/s, declared m/s² and rad/s: kept as declared; the accelerometer's
+    # 1 m/s² at rest cannot be gravity
+    rows = [[i / 100, 30.0, -20.0, 10.0, 0.01, 0.02, 1.0] for i in range(200)]
+    p = tmp_path / "log.csv"
+    p.write_text("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n"
+                 + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
+    with pytest.warns(RepairWarning) as caught:
+        rec = sdcsv.read(p, units={"time": "s", "acc": "m/s^2", "gyr": "rad/s"})
+    msgs = [str(w.message) for w in caught]
+    assert any("median accelerometer magnitude 1 m/s² is far from g" in m and "--units" in m
+               for m in msgs), msgs
+    # 37 rad/s (deg/s read as rad/s) is a fast but possible rate: below the 60 rad/s alarm
+    assert not any("angular rate" in m for m in msgs)
+    np.testing.assert_array_equal(rec.acc[:, 2], 1.0)  # nothing changed
+
+
+def test_a_header_without_units_names_the_command_line_option(tmp_path):
+    p = _write(tmp_path / "walk.csv", _rows(), header=HEADER.replace(" (rad/s)", ""))
+    with pytest.raises(ReadError, match=r"\(command line: --units gyr=UNIT\)"):
+        sdcsv.read(p)
+
+
 def test_non_monotonic_timestamps(tmp_path):
     rows = _rows(10)
     rows[4], rows[5] = rows[5], rows[4]

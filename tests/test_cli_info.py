@@ -74,7 +74,8 @@ def test_info_text_names_the_file_and_doubts_wrong_units(tmp_path, capsys):
     assert out.startswith(f"{p}  (strapdown-csv)")
     assert "1 gap, largest 0.51 s at 2.99 s" in out
     assert re.search(r"check: the accelerometer's median norm is 1\.0\d* m/s² \(0\.10\d g\)", out)
-    assert "repairs    2" in out
+    assert "repairs    3" in out  # NaN, gap, and the reader's own doubt about the unit
+    assert "median accelerometer magnitude 1.0" in out and "--units" in out
 
 
 def test_info_of_a_trajectory(tmp_path, capsys):

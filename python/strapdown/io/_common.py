@@ -450,9 +450,10 @@ def axes_meta(m: np.ndarray, why: str) -> dict:
 
 
 def check_plausible(acc: np.ndarray, gyr: np.ndarray, mag: np.ndarray | None,
-                    source: str) -> list[str]:
+                    source: str, *, units_from: str = "the format specifies") -> list[str]:
     """Warn (without changing anything) when magnitudes do not look like m/s², rad/s, µT —
-    the signature of a wrong unit in a file whose units are fixed by its format."""
+    the signature of a wrong unit, in a file whose units are fixed by its format or, with
+    ``units_from``, stated by its header or the caller (the message says where to look)."""
     notes: list[str] = []
 
     def norms(a: np.ndarray) -> np.ndarray:
@@ -469,15 +470,17 @@ def check_plausible(acc: np.ndarray, gyr: np.ndarray, mag: np.ndarray | None,
     a = med_norm(acc)
     if np.isfinite(a) and not 4.0 < a < 25.0:
         repair(notes, f"{source}: median accelerometer magnitude {a:.3g} m/s² is far from "
-                      f"g = 9.81 m/s²; the file's acceleration unit may not be what the format "
-                      f"specifies (values were not changed)")
+                      f"g = 9.81 m/s²; the file's acceleration unit may not be what {units_from} "
+                      f"(values were not changed)")
     w = norms(gyr)
     if len(w) and float(np.percentile(w, 99)) > 60.0:
         repair(notes, f"{source}: 99th percentile angular rate {np.percentile(w, 99):.3g} "
-                      f"rad/s is implausibly high (deg/s read as rad/s?); values not changed")
+                      f"rad/s is implausibly high (deg/s read as rad/s? the unit is what "
+                      f"{units_from}); values not changed")
     if mag is not None:
         b = med_norm(mag)
         if np.isfinite(b) and not 5.0 < b < 500.0:
             repair(notes, f"{source}: median magnetic field {b:.3g} µT is far from the Earth's "
-                          f"25-65 µT; check the magnetometer unit (values not changed)")
+                          f"25-65 µT; check the magnetometer unit (what {units_from}; values not "
+                          f"changed)")
     return notes

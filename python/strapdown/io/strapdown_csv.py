@@ -33,7 +33,7 @@ from ._clean import (
     ends_line,
     split_fields,
 )
-from ._common import ReadError, decode_text, read_bytes
+from ._common import ReadError, check_plausible, decode_text, read_bytes
 
 __all__ = ["CHANNELS", "UNITS", "FORMAT_TAG", "read", "sniff", "write_csv"]
 
@@ -203,7 +203,8 @@ def read(path: Path, *, units: Mapping[str, str] | None = None) -> Recording:
         accepted = ", ".join(sorted({u for u in UNITS[kind] if u} | {_SI[kind]}))
         if unit is None:
             raise ReadError(f"no unit in the header; write it as '{ch} ({_SI[kind]})' or pass "
-                            f"units={{'{kind}': ...}}; accepted units for {kind}: {accepted}",
+                            f"units={{'{kind}': ...}} (command line: --units {kind}=UNIT); accepted "
+                            f"units for {kind}: {accepted}",
                             path=name, line=h + 1, column=cols[j][0])
         factor = UNITS[kind].get(unit.strip().lower())
         if factor is None:
@@ -258,6 +259,11 @@ def read(path: Path, *, units: Mapping[str, str] | None = None) -> Recording:
             parts.append(v)
         return np.column_stack(parts)
 
+    mag = stack(_MAG) if mag_have else None
+    notes += check_plausible(
+        stack(_REQUIRED[4:7])[valid], stack(_REQUIRED[1:4])[valid],
+        None if mag is None else mag[valid], name,
+        units_from="the header or units= (command line: --units) says")
     meta: dict[str, Any] = {"format": "strapdown-csv", "file_units": file_units,
                             "header": info, "repairs": notes}
     if ignored:
