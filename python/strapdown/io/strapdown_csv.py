@@ -202,9 +202,9 @@ def read(path: Path, *, units: Mapping[str, str] | None = None) -> Recording:
             unit = ""
         accepted = ", ".join(sorted({u for u in UNITS[kind] if u} | {_SI[kind]}))
         if unit is None:
-            raise ReadError(f"no unit in the header; write it as '{ch} ({_SI[kind]})' or pass "
-                            f"units={{'{kind}': ...}} (command line: --units {kind}=UNIT); accepted "
-                            f"units for {kind}: {accepted}",
+            raise ReadError(f"no unit in the header; write it as '{ch} ({_SI[kind]})' or "
+                            f"pass units={{'{kind}': ...}} (command line: --units "
+                            f"{kind}=UNIT); accepted units for {kind}: {accepted}",
                             path=name, line=h + 1, column=cols[j][0])
         factor = UNITS[kind].get(unit.strip().lower())
         if factor is None:
