@@ -242,6 +242,17 @@ def test_a_header_without_units_names_the_command_line_option(tmp_path):
         sdcsv.read(p)
 
 
+@pytest.mark.parametrize("magic, kind", [
+    (b"MATLAB 5.0 MAT-file, Platform: GLNXA64" + b" " * 88 + b"\x00\x01IM", "MATLAB v5"),
+    (b"\x89HDF\r\n\x1a\n" + b"\x00" * 64, "HDF5"),
+    (b"PK\x03\x04\x14\x00\x00\x00", "zip archive")])
+def test_a_binary_file_forced_as_text_says_what_it_is(tmp_path, magic, kind):
+    p = tmp_path / "data.bin"
+    p.write_bytes(magic + b"\x00" * 200)
+    with pytest.raises(ReadError, match=rf"data\.bin: .*{kind}.*, not text: .*--format"):
+        load(p, format="strapdown_csv")
+
+
 def test_non_monotonic_timestamps(tmp_path):
     rows = _rows(10)
     rows[4], rows[5] = rows[5], rows[4]

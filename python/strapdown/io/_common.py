@@ -114,6 +114,11 @@ def decode_text(data: bytes, path: Path) -> tuple[str, str]:
         if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
             raise ReadError("the file is UTF-16 text; save it as UTF-8 (or ASCII) text",
                             path=path)
+        kind = ("a MATLAB v5 .mat file" if is_mat5(data) else "an HDF5 / MATLAB v7.3 file"
+                if is_hdf5(data) else "a zip archive" if data[:4] == b"PK\x03\x04" else None)
+        if kind:
+            raise ReadError(f"{kind}, not text: this format is read from text files (leave "
+                            f"out format= / --format to detect the file's format)", path=path)
         raise ReadError("NUL bytes in a text file (a damaged write, e.g. a logger that lost "
                         "power); remove them or cut the file before this line",
                         path=path, line=data.count(b"\n", 0, nul) + 1)
