@@ -110,3 +110,32 @@ def test_info_of_a_microsoft_trace_counts_its_waypoints(capsys):
     assert s["start_utc"].startswith("2019-11-24T01:38:15")  # startTime 1574559495 s
     assert abs(first_ms / 1e3 - 1574559495.4) < 1.0
     assert s["gyr_calibrated"] is True
+
+
+def test_read_passes_a_reader_option_and_refuses_what_the_reader_does_not_take(tmp_path,
+                                                                               capsys):
+    from test_reader_xsens import dot_csv
+
+    p = tmp_path / "dot.csv"
+    m = dot_csv(p)  # the magnetometer in Xsens' a.u. (norm 1)
+    au = float(np.median(np.linalg.norm(m["mag"], axis=1)))
+    (plain,) = _info_json(capsys, str(p))
+    assert plain["mag"]["norm_median_au"] == pytest.approx(au)
+    (conv,) = _info_json(capsys, str(p), "--read", "mag_field_ut=40")
+    assert conv["mag"]["norm_median_ut"] == pytest.approx(40.0 * au)
+    assert main(["info", str(p), "--read", "clock=sensor"]) == 2
+    err = capsys.readouterr().err
+    assert "format xsens does not take option 'clock'; its options: rate, gyr_unit" in err
+    for bad, why in (("mag_field_ut", "is not OPTION=VALUE"), ("rate=100", "give it as --rate")):
+        assert main(["info", str(p), "--read", bad]) == 2
+        assert why in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, value", [("true", True), ("False", False), ("none", None),
+                                         ("3", 3), ("-0.25", -0.25), ("auto", "auto"),
+                                         ("1e-3", 1e-3)])
+def test_read_values_are_typed(text, value):
+    from strapdown.commands._common import reader_value
+
+    out = reader_value(text)
+    assert out == value and type(out) is type(value)

@@ -95,7 +95,8 @@ def _sensor(rec: Recording, ok: np.ndarray) -> dict[str, Any]:
         nm = _norms(rec.mag, ok)
         if len(nm):
             lo, hi = np.percentile(nm, [5, 95])
-            au = units.get("mag") == "a.u."
+            # Xsens' arbitrary units stay so unless the reader converted them (mag_field_ut)
+            au = units.get("mag") == "a.u." and rec.meta.get("mag_field_ut") is None
             out["mag"] = {("norm_median_au" if au else "norm_median_ut"): float(np.median(nm)),
                           ("norm_p5_p95_au" if au else "norm_p5_p95_ut"): [float(lo), float(hi)],
                           "file_unit": units.get("mag")}

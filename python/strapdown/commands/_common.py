@@ -43,6 +43,11 @@ def add_load_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calibration", action="append", metavar="JSON",
                    help="apply this calibration file (from 'strapdown calibrate') after "
                         "reading; repeat for one file per sensor")
+    p.add_argument("--read", action="append", metavar="OPTION=VALUE",
+                   help="an option of the file's reader (each format's are listed by "
+                        "strapdown.io.reader_options, docs/formats.md), e.g. platform=ios "
+                        "(Sensor Logger), clock=sensor (IPIN), mag_field_ut=40 (Xsens); "
+                        "repeatable")
 
 
 def load_options(args: argparse.Namespace) -> dict:
@@ -78,7 +83,32 @@ def load_options(args: argparse.Namespace) -> dict:
     if getattr(args, "calibration", None):
         opts["calibration"] = list(args.calibration)
         _warn_recalibrating(getattr(args, "sensor", None), opts["calibration"])
+    for item in getattr(args, "read", None) or []:
+        key, eq, text = (x.strip() for x in item.partition("="))
+        if not eq or not key.isidentifier():
+            raise ValueError(f"--read: {item!r} is not OPTION=VALUE (e.g. platform=ios)")
+        if key in ("units", "rate", "calibration"):
+            raise ValueError(f"--read {key}=…: give it as --{key}")
+        if key in opts:
+            raise ValueError(f"--read: {key} given twice")
+        opts[key] = reader_value(text)
     return opts
+
+
+def reader_value(text: str) -> bool | int | float | str | None:
+    """A ``--read`` value as the reader options take it: ``true``/``false``, ``none``, an
+    integer, a float, else the text itself (``auto``, ``ios``, a path)."""
+    low = text.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    if low == "none":
+        return None
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def _warn_recalibrating(sensor: str | None, files: list[str]) -> None:
