@@ -285,8 +285,10 @@ def run_bench(data: Path, trial_paths: list[Path], methods: list[Method],
                          "total_rmse": s["total_rmse"], "heading_rmse": s["heading_rmse"],
                          "inclination_rmse": s["inclination_rmse"], "seconds": seconds,
                          "error": error})
-            print(f"  {m.key:24s} total {s['total_rmse']:6.2f}  incl "
-                  f"{s['inclination_rmse']:6.2f}  {seconds:6.2f} s", file=sys.stderr, flush=True)
+            # 6-D runs are scored on inclination only: their total is "—", not nan
+            print(f"  {m.key:24s} total {fmt(s['total_rmse'], 6)}  incl "
+                  f"{fmt(s['inclination_rmse'], 6)}  {seconds:6.2f} s", file=sys.stderr,
+                  flush=True)
     return rows
 
 
