@@ -30,6 +30,7 @@ from __future__ import annotations
 import gzip
 import io
 import json
+import re
 import struct
 import warnings
 import zipfile
@@ -102,6 +103,8 @@ class Spec:
     target: str = ""
     other: str = ""
     member_rows: Callable[[bytes], int | None] | None = None
+    #: a RepairWarning (regex) the valid file itself always gives: not a repair of damage
+    expected_warning: str = ""
 
 
 def _csv_rows(lines: list[str], h: int, sep: str, *, skip_hash: bool, empty_ok: bool = False,
@@ -595,6 +598,16 @@ def spec_sensorlogger_zip(tmp: Path) -> Spec:
     return _zip_spec("sensorlogger", path, "TotalAcceleration.csv", "Gyroscope.csv", _sl_rows)
 
 
+def spec_sensorlogger_ios_sum_zip(tmp: Path) -> Spec:
+    """An iOS export of the gravity-free Accelerometer.csv with Gravity.csv (CoreMotion's
+    sign, g): the reader adds gravity back, which it always says; Accelerometer.csv's rows are
+    the samples and Gravity.csv is damaged too."""
+    path, _ = sensorlogger_zip(tmp, "ios", acc="sum", duration=0.5, name="src_sl_sum.zip")
+    spec = _zip_spec("sensorlogger", path, "/Accelerometer.csv", "Gravity.csv", _sl_rows)
+    spec.expected_warning = r"linear acceleration \(gravity removed\); added .* back"
+    return spec
+
+
 def spec_sensorlogger_ios_zip(tmp: Path) -> Spec:
     """An iOS export with the uncalibrated accelerometer (g, CoreMotion's sign) and the
     phone's Orientation.csv."""
@@ -1011,7 +1024,10 @@ def _attempt(spec: Spec, mut: Mutation, path: Path, forced: bool, baseline: int 
     for w in caught:
         if issubclass(w.category, RuntimeWarning):
             bad.append(f"numpy/runtime warning leaked: {w.message}")
-    repaired = any(issubclass(w.category, RepairWarning) for w in caught)
+    repaired = any(issubclass(w.category, RepairWarning)
+                   and not (spec.expected_warning
+                            and re.search(spec.expected_warning, str(w.message)))
+                   for w in caught)
     if err is not None:
         msg = str(err).replace("\n", " ")
         if not isinstance(err, ValueError):
@@ -1072,6 +1088,7 @@ SPECS: dict[str, Callable[[Path], Spec]] = {
     "phyphox-csv": lambda tmp: spec_phyphox_csv(),
     "sensorlogger-zip": spec_sensorlogger_zip,
     "sensorlogger-ios-zip": spec_sensorlogger_ios_zip,
+    "sensorlogger-ios-sum-zip": spec_sensorlogger_ios_sum_zip,
     "xsens-mt-manager": lambda tmp: spec_xsens_mt(),
     "xsens-dot": lambda tmp: spec_xsens_dot(),
     "oxiod": lambda tmp: spec_oxiod(),
@@ -1109,6 +1126,9 @@ def test_reader_survives_damaged_files(name: str, tmp_path: Path):
     good = _write(tmp_path, 999, spec, spec.data)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        if spec.expected_warning:
+            # (a filter's message regex is matched at the start of the message)
+            warnings.filterwarnings("ignore", ".*" + spec.expected_warning, RepairWarning)
         rec = sd.load(good)
     assert _canon(rec.meta["format"]) == _canon(spec.fmt)
     baseline = len(rec.t)
