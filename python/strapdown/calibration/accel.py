@@ -157,7 +157,8 @@ def _six_side(poses: np.ndarray, g: float) -> AccelCalibration:
     missing = [f for f in FACES if not faces[f]]
     if missing:
         raise CalibrationError(f"six-side calibration needs rests on all six faces; missing: "
-                               f"{', '.join(missing)} up (found {len(poses)} static poses)")
+                               f"{', '.join(missing)} up (found {len(poses)} static "
+                               f"pose{'' if len(poses) == 1 else 's'})")
     mean = {f: np.mean(v, axis=0) for f, v in faces.items()}
     plus = [float(mean["+" + ax][k]) for k, ax in enumerate("xyz")]
     minus = [float(mean["-" + ax][k]) for k, ax in enumerate("xyz")]

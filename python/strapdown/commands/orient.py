@@ -109,7 +109,7 @@ def _orient(args: argparse.Namespace, rep) -> int:
         what += ", gyro bias, 1σ attitude uncertainty, rest/disturbance/skip flags"
         print(f"rest {100 * mk.rest.mean():.1f}% of samples, magnetometer rejected "
               f"{100 * mk.mag_disturbed.mean():.1f}%; final gyro bias "
-              f"{np.round(np.degrees(mk.gyro_bias[-1]), 3).tolist()} °/s")
+              f"{(np.round(np.degrees(mk.gyro_bias[-1]), 3) + 0.0).tolist()} °/s")  # no -0.0
     print(f"wrote {out}: {len(rec)} orientations ({what})")
     if rep is not None:
         rows = [("CSV written", str(out), ""), ("orientations", len(rec), "")]
