@@ -139,3 +139,26 @@ def test_read_values_are_typed(text, value):
 
     out = reader_value(text)
     assert out == value and type(out) is type(value)
+
+
+def test_info_finds_the_rests(tmp_path, capsys):
+    # still for 2 s, turning irregularly for 4 s, still for 1.5 s (100 Hz, small sensor noise)
+    rng = np.random.default_rng(5)
+    t = np.arange(750) / 100.0
+    moving = (t >= 2.0) & (t < 6.0)
+    gyr = rng.normal(0.0, 0.1, (len(t), 3))  # deg/s
+    gyr[moving] += rng.normal(0.0, 60.0, (int(moving.sum()), 3))
+    acc = np.c_[rng.normal(0, 0.002, (len(t), 2)), 1.0 + rng.normal(0, 0.002, len(t))]  # g
+    acc[moving] += rng.normal(0.0, 0.2, (int(moving.sum()), 3))
+    rows = [",".join(repr(float(v)) for v in r) for r in np.c_[t, gyr, acc]]
+    p = tmp_path / "rests.csv"
+    p.write_text("\n".join([HEADER.split(",mag_x")[0], *rows]) + "\n")
+    (s,) = _info_json(capsys, str(p))
+    r = s["rests"]
+    assert r["count"] == 2
+    # the detector's 0.5 s centred window loses up to a quarter second at each inner edge
+    assert r["first_s"][0] == pytest.approx(0.0, abs=0.05)
+    assert r["first_s"][1] == pytest.approx(2.0, abs=0.3)
+    assert r["total_s"] == pytest.approx(3.5, abs=0.6)
+    assert main(["info", str(p)]) == 0
+    assert "rests      2 still stretches of ≥ 1 s" in capsys.readouterr().out

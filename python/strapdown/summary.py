@@ -109,6 +109,27 @@ def _sensor(rec: Recording, ok: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def _rests(rec: Recording, ok: np.ndarray, rate: float) -> dict[str, Any] | None:
+    """Where the sensor lies still (≥ 1 s, the gyroscope calibration's detector and caps):
+    an early rest is what the foot INS and the filters take the gyro offset from."""
+    from .calibration._common import static_intervals
+    from .calibration.gyro import ACC_REST_MAX, GYR_REST_MAX
+
+    if not (math.isfinite(rate) and rate > 0) or len(rec) < 2:
+        return None
+    gyr = np.where(ok[:, None], np.asarray(rec.gyr, dtype=float), np.nan)
+    acc = np.where(ok[:, None], np.asarray(rec.acc, dtype=float), np.nan)
+    iv = static_intervals(gyr, rate, other=acc, x_max=GYR_REST_MAX, other_max=ACC_REST_MAX)
+    t = np.asarray(rec.t, dtype=float)
+    out: dict[str, Any] = {"count": len(iv),
+                           "total_s": float(sum(t[b - 1] - t[a] for a, b in iv))}
+    if iv:
+        a, b = iv[0]
+        # (the detector's centred window loses half a window, 0.25 s, at each end)
+        out["first_s"] = [float(t[a] - t[0]), float(t[b - 1] - t[0])]
+    return out
+
+
 def _checks(s: dict[str, Any]) -> list[str]:
     """Plain-language doubts about the levels (nothing is changed)."""
     out = []
@@ -169,8 +190,10 @@ def summarize(rec: Recording) -> dict[str, Any]:
     dates itself), ``invalid_samples``, per sensor levels (``acc`` norm median/max m/s² and
     over g, ``gyr`` norm median/max °/s, ``mag`` norm median and 5–95 % µT — or a.u. for
     files in arbitrary units — ``pressure`` hPa; each with the file's own unit), ``checks``
-    (doubts about those levels, in words), ``repairs`` (the reader's notes), ``truth`` (what
-    reference it carries, or None), ``gyr_calibrated`` when the reader knows it.
+    (doubts about those levels, in words), ``rests`` (still stretches of ≥ 1 s: count,
+    total s, the first's start and end in s from the first sample), ``repairs`` (the
+    reader's notes), ``truth`` (what reference it carries, or None), ``gyr_calibrated`` when
+    the reader knows it.
     """
     from .pdr.inputs import _record_date
 
@@ -198,6 +221,8 @@ def summarize(rec: Recording) -> dict[str, Any]:
         out["invalid_samples"] = int(n - np.count_nonzero(ok))
         levels = _sensor(rec, ok)
         out.update(levels)
+        rate = out["time"].get("rate_hz") or float("nan")
+        out["rests"] = _rests(rec, ok, rate)
         out["checks"] = _checks(levels)
     if "gyr_calibrated" in meta:
         out["gyr_calibrated"] = bool(meta["gyr_calibrated"])

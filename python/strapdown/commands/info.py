@@ -93,6 +93,15 @@ def format_summary(s: dict[str, Any]) -> str:
         p = s["pressure"]
         lines.append(f"  pressure   median {p['median_hpa']:.2f} hPa ({p['min_hpa']:.2f}–"
                      f"{p['max_hpa']:.2f}){_unit(p)}")
+    r = s.get("rests")
+    if r is not None:
+        if r["count"]:
+            a, b = r["first_s"]
+            many = "es" if r["count"] > 1 else ""
+            lines.append(f"  rests      {r['count']} still stretch{many} of ≥ 1 s, "
+                         f"{r['total_s']:.1f} s in all; the first {a:.1f}–{b:.1f} s")
+        else:
+            lines.append("  rests      none of ≥ 1 s (no gyro offset can be measured here)")
     if "gyr_calibrated" in s:
         lines.append(f"  gyro bias  {'removed by the device' if s['gyr_calibrated'] else 'raw'}")
     if "invalid_samples" in s:
