@@ -61,7 +61,7 @@ def _truth_line(tr: dict[str, Any] | None) -> str:
     if "movement_samples" in tr:
         parts.append(f"movement mask ({tr['movement_samples']} samples)")
     if "extra" in tr:
-        parts.append("also " + ", ".join(tr["extra"]))
+        parts.append("extra: " + ", ".join(tr["extra"]))
     return "; ".join(parts) or "none"
 
 

@@ -560,7 +560,7 @@ def _magnetometer(cols: dict, floats, units: dict, file_units: dict, field_ut: f
                   f"direction and relative norm and are unaffected; µT-based checks do not "
                   f"apply (calibrate_magnetometer's field_range, plausibility, the hand-held "
                   f"tracker's strength gate). Pass mag_field_ut= (µT per a.u., about 40 for a "
-                  f"DOT) to convert")
+                  f"DOT; command line: --read mag_field_ut=40) to convert")
     return m, False
 
 
