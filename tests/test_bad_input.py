@@ -253,6 +253,18 @@ def test_a_binary_file_forced_as_text_says_what_it_is(tmp_path, magic, kind):
         load(p, format="strapdown_csv")
 
 
+def test_a_file_of_another_layout_is_refused_without_repairing_its_last_line(tmp_path):
+    # e.g. an IPIN logfile given to read_tum: its first line is the error, and nothing of it
+    # is "repaired" first
+    p = tmp_path / "log.txt"
+    p.write_text("% a header line with many words in it\nACCE;0.1;0.2;0.3\nGYRO;1\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ReadError, match=r"log\.txt: line 1: 9 ' '-separated fields, "
+                                            r"expected 8"):
+            tum.read_tum(p)
+
+
 def test_non_monotonic_timestamps(tmp_path):
     rows = _rows(10)
     rows[4], rows[5] = rows[5], rows[4]

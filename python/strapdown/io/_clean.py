@@ -288,7 +288,20 @@ def split_fields(
     """
     lines = np.asarray(line_numbers)
     notes: list[str] = []
+    counts = np.fromiter((r.count(sep) for r in rows), dtype=np.int64, count=len(rows)) + 1
+
+    def check(n: int) -> None:
+        # rows[:n] must have the right field count: the first that does not is the error
+        bad = counts[:n] < nfields if allow_extra else counts[:n] != nfields
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise _read_error(f"{counts[i]} {sep!r}-separated fields, expected {nfields}"
+                              f"{' or more' if allow_extra else ''}: {shorten(rows[i], 80)}",
+                              path=source, line=int(lines[i]))
+
     if rows and last_line is not None and int(lines[-1]) == last_line:
+        # a file of another layout fails on its first rows, before its last is "repaired"
+        check(len(rows) - 1)
         parts = rows[-1].split(sep)
         why = None
         if len(parts) < nfields or (len(parts) == nfields and parts[-1].strip() == ""):
@@ -300,14 +313,8 @@ def split_fields(
                    f"a logger cut off")
             notes.append(msg)
             warnings.warn(msg, RepairWarning, stacklevel=2)
-            rows, lines = rows[:-1], lines[:-1]
-    counts = np.fromiter((r.count(sep) for r in rows), dtype=np.int64, count=len(rows)) + 1
-    bad = counts < nfields if allow_extra else counts != nfields
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise _read_error(f"{counts[i]} {sep!r}-separated fields, expected {nfields}"
-                          f"{' or more' if allow_extra else ''}: {shorten(rows[i], 80)}",
-                          path=source, line=int(lines[i]))
+            rows, lines, counts = rows[:-1], lines[:-1], counts[:-1]
+    check(len(rows))
     if allow_extra and (counts > nfields).any():
         tokens = [f for r in rows for f in r.split(sep, nfields)[:nfields]]
     else:
